@@ -24,12 +24,16 @@ from .loads import reference_speed
 
 def wake_residual(case, sol):
     """Residual ``r[M, Nw, 3]`` (eq. 13.5) for a solution ``sol`` of ``case``."""
-    top = case_topology(case)
     times = harmonic.instance_times(case.harmonics, case.omega)
     X, U = wake_nodes_and_velocity(case, times)
-    M = X.shape[0]
-    v = lattice_velocity(case, top, X, sol.bound_nodes, X, sol.gamma,
-                         sol.gamma_wake.reshape(M, -1))
+    return residual_at(case, X, U, sol.bound_nodes, sol.gamma,
+                       sol.gamma_wake.reshape(X.shape[0], -1))
+
+
+def residual_at(case, X, U, bound_nodes, G, Gw):
+    """Eq. 13.5 from arrays: wake nodes ``X[M, Nw, 3]`` and marker velocities ``U``, bound
+    ring nodes ``[M, Nn, 3]``, circulations ``G[M, P]`` and ``Gw[M, nw*nte]``."""
+    v = lattice_velocity(case, case_topology(case), X, bound_nodes, X, G, Gw)
     return U - jnp.asarray(case.flow.velocity, dtype=float) - v
 
 
@@ -47,7 +51,11 @@ def objective_terms(case, sol, reg=None):
     """The vector whose squared norm is J (eq. 13.6): the weighted, normalised residuals
     ``sqrt(w_eta) r / sqrt(M sum(w) U_ref^2)`` followed by ``sqrt(reg_fam) (p - p0)`` for every
     regularised family. Gauss-Newton works on it directly; :func:`objective` is its square."""
-    r = wake_residual(case, sol)
+    return residual_terms(case, wake_residual(case, sol), reg)
+
+
+def residual_terms(case, r, reg=None):
+    """:func:`objective_terms` from a residual ``r[M, Nw, 3]`` already evaluated."""
     w = row_weights(case)
     u = reference_speed(case)
     scale = jnp.sqrt(r.shape[0] * jnp.sum(w)) * u

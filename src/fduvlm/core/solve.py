@@ -25,6 +25,46 @@ def apply_operator(A, C, te, G):
     return jnp.einsum("ipq,iq->ip", A, G) + jnp.einsum("ipmt,mt->ip", C, G[:, te])
 
 
+def factor(A, C, te):
+    """Factorise the operator of eq. 7.3 through the trailing-edge Schur complement
+    (eq. 7.4-7.5): M LU factorisations of ``A_i`` and one of ``I + K`` (``(M nte)^2``).
+    Returns a tuple usable by :func:`solve_factored` and :func:`solve_factored_transpose`.
+    No gradient flows through the factors (see :func:`harmonic_solve`)."""
+    A = jax.lax.stop_gradient(A)
+    C = jax.lax.stop_gradient(C)
+    M, P, _ = A.shape
+    nte = te.shape[0]
+    lu, piv = jax.vmap(lu_factor)(A)
+    E_T = jnp.zeros((P, nte), dtype=A.dtype).at[te, jnp.arange(nte)].set(1.0)
+    X = _a_solve(lu, piv, jnp.broadcast_to(E_T, (M, P, nte)), 1)  # E A_i^-1 = X_i^T
+    K = jnp.einsum("ipt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
+    return lu, piv, lu_factor(jnp.eye(M * nte, dtype=A.dtype) + K), C, te
+
+
+def _a_solve(lu, piv, x, trans=0):  # x [M, P, ...]
+    return jax.vmap(lambda l_, p_, y: lu_solve((l_, p_), y, trans=trans))(lu, piv, x)
+
+
+def solve_factored(factors, rhs):
+    """``G = L^-1 rhs`` (eq. 7.6) for ``rhs[M, P]`` from :func:`factor`."""
+    lu, piv, S_lu, C, te = factors
+    M = rhs.shape[0]
+    y = _a_solve(lu, piv, rhs)
+    g = lu_solve(S_lu, y[:, te].reshape(-1)).reshape(M, te.shape[0])
+    return y - _a_solve(lu, piv, jnp.einsum("ipmt,mt->ip", C, g))
+
+
+def solve_factored_transpose(factors, rhs):
+    """``L^-T rhs`` (the adjoint solve, eq. 7.7) for ``rhs[M, P]``."""
+    lu, piv, S_lu, C, te = factors
+    M = rhs.shape[0]
+    z = _a_solve(lu, piv, rhs, 1)
+    u = jnp.einsum("ipmt,ip->mt", C, z).reshape(-1)
+    v = lu_solve(S_lu, u, trans=1).reshape(M, te.shape[0])
+    ev = jnp.zeros_like(rhs).at[:, te].set(v)
+    return z - _a_solve(lu, piv, ev, 1)
+
+
 def harmonic_solve(A, C, te, b):
     """Solve eq. 7.3 for ``G[M, P]`` by the trailing-edge Schur complement.
 
@@ -33,36 +73,11 @@ def harmonic_solve(A, C, te, b):
     A : [M, P, P] bound AIC per instance.  C : [M, P, M, nte] folded wake influence.
     te : [nte] int indices of the trailing-edge rings.  b : [M, P] right-hand side.
     """
-    M, P = b.shape
-    nte = te.shape[0]
-    A_s = jax.lax.stop_gradient(A)
-    C_s = jax.lax.stop_gradient(C)
-    lu, piv = jax.vmap(lu_factor)(A_s)
-    E_T = jnp.zeros((P, nte), dtype=b.dtype).at[te, jnp.arange(nte)].set(1.0)
-
-    def a_solve(x, trans=0):  # x [M, P, ...]
-        return jax.vmap(lambda l_, p_, y: lu_solve((l_, p_), y, trans=trans))(lu, piv, x)
-
-    X = a_solve(jnp.broadcast_to(E_T, (M, P, nte)), trans=1)  # E A_i^-1 = X_i^T
-    K = jnp.einsum("ipt,ipmu->itmu", X, C_s).reshape(M * nte, M * nte)
-    S_lu = lu_factor(jnp.eye(M * nte, dtype=b.dtype) + K)
-
-    def matvec(G):
-        return apply_operator(A, C, te, G)
-
-    def solve(_, rhs):
-        y = a_solve(rhs)
-        g = lu_solve(S_lu, y[:, te].reshape(-1)).reshape(M, nte)
-        return y - a_solve(jnp.einsum("ipmt,mt->ip", C_s, g))
-
-    def transpose_solve(_, rhs):
-        z = a_solve(rhs, trans=1)
-        u = jnp.einsum("ipmt,ip->mt", C_s, z).reshape(-1)
-        v = lu_solve(S_lu, u, trans=1).reshape(M, nte)
-        ev = jnp.zeros_like(rhs).at[:, te].set(v)
-        return z - a_solve(ev, trans=1)
-
-    return jax.lax.custom_linear_solve(matvec, b, solve, transpose_solve)
+    factors = factor(A, C, te)
+    return jax.lax.custom_linear_solve(
+        lambda G: apply_operator(A, C, te, G), b,
+        lambda _, r: solve_factored(factors, r),
+        lambda _, r: solve_factored_transpose(factors, r))
 
 
 def dense_operator(A, C, te):

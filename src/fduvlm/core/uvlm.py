@@ -53,18 +53,30 @@ def assemble(case):
     return dict(top=top, times=times, geo=geo, geo_dot=geo_dot, wake=wn, W=W, A=A, C=C, b=b)
 
 
+def shed_circulation(W, G, te):
+    """Wake ring circulations ``Gw[M, nw, nte]`` from the bound ones (eq. 7.2):
+    ``Gw_ij = sum_m W_ijm G_m[te]``."""
+    return jnp.einsum("ijm,mt->ijt", W, G[:, te])
+
+
+def loads(case, top, geo, geo_dot, wake, W, G):
+    """Loads of a solved circulation ``G[M, P]`` (eq. 8.1-8.6): returns ``(Gw[M, nw, nte],
+    force[M, 3], moment[M, 3], coefficients)``; ``dG/dt`` is the exact spectral derivative
+    (eq. 2.4). The one post-processing path of the solve and of the OpenMDAO loads stage."""
+    Gw = shed_circulation(W, G, jnp.asarray(top.te))
+    Gdot = harmonic.derivative_matrix(case.harmonics, case.omega) @ G
+    force, moment = forces_and_moments(case, top, geo, geo_dot, wake, G,
+                                       Gw.reshape(G.shape[0], -1), Gdot)
+    return Gw, force, moment, coefficients(case, force, moment)
+
+
 def solve_case(case) -> Solution:
     """Solve a :class:`~fduvlm.core.case.Case` (jit-able, differentiable)."""
     s = assemble(case)
     top = s["top"]
     N = case.harmonics
     G = harmonic_solve(s["A"], s["C"], jnp.asarray(top.te), s["b"])
-    g_te = G[:, top.te]
-    Gw = jnp.einsum("ijm,mt->ijt", s["W"], g_te)  # [M, nw, nte]
-    Gdot = harmonic.derivative_matrix(N, case.omega) @ G
-    force, moment = forces_and_moments(case, top, s["geo"], s["geo_dot"], s["wake"], G,
-                               Gw.reshape(G.shape[0], -1), Gdot)
-    coef = coefficients(case, force, moment)
+    Gw, force, moment, coef = loads(case, top, s["geo"], s["geo_dot"], s["wake"], s["W"], G)
     four = {k: harmonic.to_fourier(v, N) for k, v in coef.items()}
     mean = {k: v[0] for k, v in four.items()}
     return Solution(s["times"], G, harmonic.to_fourier(G, N), Gw, force, moment, coef, four,

@@ -1,0 +1,14 @@
+"""OpenMDAO components of fduvlm: one stage of the core per component, chained by
+:class:`UVLMGroup` (``pip install 'fduvlm[openmdao]'``). Thin adapters: every component calls
+``fduvlm.core``."""
+
+from .bound_mesh import BoundMeshComp
+from .circulation import CirculationComp
+from .group import UVLMGroup
+from .influence import InfluenceComp
+from .loads import LoadsComp
+from .wake_geometry import WakeGeometryComp
+from .wake_residual import WakeResidualComp
+
+__all__ = ["BoundMeshComp", "CirculationComp", "InfluenceComp", "LoadsComp", "UVLMGroup",
+           "WakeGeometryComp", "WakeResidualComp"]

@@ -1,0 +1,122 @@
+"""What every fduvlm component shares: the case (static), the design parameters (inputs
+with units) and the sizes of a case. Thin: no physics here."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from .. import parameters as _params
+from ..core import harmonic
+from ..core.aic import case_topology
+
+
+def sizes(case):
+    """Static sizes: M instances, P rings, Nn ring nodes, Nw wake nodes, nte, nw."""
+    top = case_topology(case)
+    nn = sum((nc + 1) * (ns + 1) for nc, ns in top.shapes)
+    nwn = sum((top.nw + 1) * (ns + 1) for _, ns in top.shapes)
+    return dict(M=case.n_instances, P=top.n_rings, Nn=nn, Nw=nwn, nte=top.nte, nw=top.nw)
+
+
+class CaseStage:
+    """Mixin of the fduvlm components. Options: ``case`` (a :class:`fduvlm.Case`, fixed
+    after setup) and ``parameters`` (a tuple of :class:`fduvlm.parameters.Parameter`, each
+    an input of this component, shared by name across the group)."""
+
+    def initialize(self):
+        self.options.declare("case", recordable=False, desc="the fduvlm Case (static)")
+        self.options.declare("parameters", default=(), recordable=False,
+                             desc="design parameters (fduvlm.parameters.Parameter)")
+
+    def _check_compute_primal_args(self):
+        # compute_primal takes (*stage inputs, *parameters) positionally, in add order; the
+        # parameter names are the user's, so the by-name signature check does not apply.
+        pass
+
+    def _check_compute_primal_returns(self):
+        # outputs are returned positionally in add_output order (some built from loops)
+        pass
+
+    # --- jitted primal and products ----------------------------------------------------
+    # OpenMDAO 3.45 evaluates compute_primal eagerly in compute() and re-derives the vjp
+    # (un-jitted) whenever the inputs change; for these stages that cost ~1 s per run on the
+    # smallest case. Here the primal, its jvp and its linearisation are each jitted once per
+    # component, and the linearisation (a jax.vjp closure, a pytree of residual arrays) is
+    # kept until the inputs change.
+    def _jax_fns(self):
+        fns = getattr(self, "_fduvlm_fns", None)
+        if fns is None:
+            def f(*a):
+                out = self._orig_compute_primal(*a)
+                return tuple(out) if isinstance(out, tuple | list) else (out,)
+
+            fns = dict(
+                primal=jax.jit(f),
+                jvp=jax.jit(lambda x, dx: jax.jvp(f, x, dx)[1]),
+                lin=jax.jit(lambda x: jax.vjp(f, *x)[1]),
+                apply=jax.jit(lambda fn, ct: fn(ct)),
+            )
+            self._fduvlm_fns = fns
+            self._fduvlm_lin = (None, None)
+        return fns
+
+    def _products(self, key, x, mode, tangents=None, cotangents=None):
+        fns = self._jax_fns()
+        if mode == "fwd":
+            return fns["jvp"](x, tangents)
+        if self._fduvlm_lin[0] != key:
+            self._fduvlm_lin = (key, fns["lin"](x))
+        return fns["apply"](self._fduvlm_lin[1], cotangents)
+
+    def get_self_statics(self):
+        return (id(self.options["case"]), tuple(self.options["parameters"]))
+
+    @property
+    def case(self):
+        return self.options["case"]
+
+    @property
+    def n_params(self):
+        return len(self.options["parameters"])
+
+    def add_parameter_inputs(self):
+        case = self.case
+        params = tuple(self.options["parameters"])
+        for p, v0 in zip(params, _params.check(case, params), strict=True):
+            self.add_input(p.name, val=v0 if p.shape else v0.reshape(1),
+                           shape=p.shape or (1,), units=p.units,
+                           desc=f"design parameter: {p.path}")
+
+    def case_with(self, values):
+        """The case with the parameter inputs ``values`` set (traced)."""
+        return _params.apply(self.case, tuple(self.options["parameters"]), values)
+
+    def times(self, case):
+        return harmonic.instance_times(case.harmonics, case.omega)
+
+
+class ExplicitStage(CaseStage):
+    """Explicit fduvlm stage: jitted compute and matrix-free products."""
+
+    def compute(self, inputs, outputs, discrete_inputs=None, discrete_outputs=None):
+        outputs.set_vals(self._jax_fns()["primal"](*inputs.values()))
+
+    def _compute_jacvec_product(self, inputs, d_inputs, d_outputs, mode, discrete_inputs=None):
+        x = tuple(inputs.values())
+        if mode == "fwd":
+            d_outputs.set_vals(self._products(None, x, mode, tangents=tuple(d_inputs.values())))
+        else:
+            d_inputs.set_vals(self._products(inputs.get_hash(), x, mode,
+                                             cotangents=tuple(d_outputs.values())))
+
+
+def split(args, n_params):
+    """``(stage inputs, parameter values)`` from a flat argument tuple."""
+    if n_params == 0:
+        return tuple(args), ()
+    return tuple(args[:-n_params]), tuple(args[-n_params:])
+
+
+def as_array(x):
+    return jnp.asarray(x)

@@ -1,0 +1,78 @@
+"""Stage 4: the harmonic circulation solve as an implicit component (theory sec. 7)."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import openmdao.api as om
+
+from ..core.solve import (
+    apply_operator,
+    factor,
+    harmonic_solve,
+    solve_factored,
+    solve_factored_transpose,
+)
+from ._base import CaseStage, sizes
+
+
+class CirculationComp(CaseStage, om.JaxImplicitComponent):
+    """Bound circulations of all instances at once.
+
+    Inputs: ``A`` [M, P, P] 1/m, ``C`` [M, P, M, nte] 1/m, ``b`` [M, P] m/s.
+    Output: ``gamma`` [M, P] m**2/s. Residual (eq. 7.3): ``R = A_i G_i + sum_m C_im G_m[te]
+    - b_i``. ``solve_nonlinear`` is the Schur-complement direct solve; ``linearize`` keeps
+    its factors, ``solve_linear`` applies them (fwd) or their transpose (rev, the adjoint,
+    eq. 7.7), so no Krylov iterations are needed around this component.
+    """
+
+    def setup(self):
+        n = sizes(self.case)
+        M, P, nte = n["M"], n["P"], n["nte"]
+        self.add_input("A", shape=(M, P, P), units="1/m")
+        self.add_input("C", shape=(M, P, M, nte), units="1/m")
+        self.add_input("b", shape=(M, P), units="m/s")
+        self.add_output("gamma", shape=(M, P), units="m**2/s")
+        te = jnp.asarray(self.te)
+        self._solve = jax.jit(lambda A, C, b: harmonic_solve(A, C, te, b))
+        self._factor = jax.jit(lambda A, C: factor(A, C, te))
+        self._fwd = jax.jit(solve_factored)
+        self._rev = jax.jit(solve_factored_transpose)
+        self._factors = None
+
+    @property
+    def te(self):
+        from ..core.aic import case_topology
+
+        return case_topology(self.case).te
+
+    def compute_primal(self, A, C, b, gamma):
+        return apply_operator(A, C, jnp.asarray(self.te), gamma) - b
+
+    def apply_nonlinear(self, inputs, outputs, residuals, discrete_inputs=None,
+                        discrete_outputs=None):
+        x = tuple(inputs.values()) + tuple(outputs.values())
+        residuals.set_vals(self._jax_fns()["primal"](*x))
+
+    def _jax_apply_linear(self, inputs, outputs, d_inputs, d_outputs, d_residuals, mode):
+        x = tuple(inputs.values()) + tuple(outputs.values())
+        if mode == "fwd":
+            dx = tuple(d_inputs.values()) + tuple(d_outputs.values())
+            d_residuals.set_vals(self._products(None, x, mode, tangents=dx))
+        else:
+            key = (inputs.get_hash(), outputs.get_hash())
+            d = self._products(key, x, mode, cotangents=tuple(d_residuals.values()))
+            d_inputs.set_vals(d[:3])
+            d_outputs.set_vals(d[3:])
+
+    def solve_nonlinear(self, inputs, outputs):
+        outputs["gamma"] = self._solve(inputs["A"], inputs["C"], inputs["b"])
+
+    def linearize(self, inputs, outputs, partials):
+        self._factors = self._factor(inputs["A"], inputs["C"])
+
+    def solve_linear(self, d_outputs, d_residuals, mode):
+        if mode == "fwd":
+            d_outputs["gamma"] = self._fwd(self._factors, d_residuals["gamma"])
+        else:
+            d_residuals["gamma"] = self._rev(self._factors, d_outputs["gamma"])

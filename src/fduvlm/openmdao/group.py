@@ -1,0 +1,56 @@
+"""The whole pipeline as one OpenMDAO group, in algorithm order (theory sec. 4-8, 13)."""
+
+from __future__ import annotations
+
+import numpy as np
+import openmdao.api as om
+
+from .. import parameters as _params
+from .bound_mesh import BoundMeshComp
+from .circulation import CirculationComp
+from .influence import InfluenceComp
+from .loads import LoadsComp
+from .wake_geometry import WakeGeometryComp
+from .wake_residual import WakeResidualComp
+
+
+class UVLMGroup(om.Group):
+    """kinematics -> wake geometry -> influence -> circulation -> loads (-> wake residual).
+
+    Options: ``case`` (a :class:`fduvlm.Case`; with a ``wake_shape`` whose free families
+    become the input ``wake_cp``), ``parameters`` (design parameters, promoted inputs shared
+    by every stage), ``force_free`` (add the wake residual stage; default: whenever the case
+    has a wake shape) and ``regularization``. Every variable is promoted by its name; the
+    linear solver is :class:`om.LinearRunOnce` (the chain is feed-forward and the one
+    implicit stage solves its own linear systems directly).
+    """
+
+    def initialize(self):
+        self.options.declare("case", recordable=False)
+        self.options.declare("parameters", default=(), recordable=False)
+        self.options.declare("force_free", default=None, types=(bool, type(None)))
+        self.options.declare("regularization", default=None, types=(dict, type(None)),
+                             recordable=False)
+
+    def setup(self):
+        case = self.options["case"]
+        case.validate()
+        params = tuple(self.options["parameters"])
+        kw = dict(case=case, parameters=params)
+        ff = self.options["force_free"]
+        if ff is None:
+            ff = case.wake_shape is not None and case.wake_shape.n_free() > 0
+        stages = [("bound_mesh", BoundMeshComp, {}), ("wake_geometry", WakeGeometryComp, {}),
+                  ("influence", InfluenceComp, {}), ("circulation", CirculationComp, {}),
+                  ("loads", LoadsComp, {})]
+        if ff:
+            stages.append(("wake_residual", WakeResidualComp,
+                           {"regularization": self.options["regularization"]}))
+        for name, cls, extra in stages:
+            self.add_subsystem(name, cls(matrix_free=True, **kw, **extra), promotes=["*"])
+        for p, v0 in zip(params, _params.check(case, params), strict=True):
+            self.set_input_defaults(p.name, val=np.asarray(v0).reshape(p.shape or (1,)),
+                                    units=p.units)
+        if case.wake_shape is not None and case.wake_shape.n_free() > 0:
+            self.set_input_defaults("wake_cp", val=np.asarray(case.wake_shape.free_vector()))
+        self.linear_solver = om.LinearRunOnce()

@@ -1,0 +1,58 @@
+"""Stage 5: Kutta-Joukowski loads and coefficients (theory sec. 8)."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import openmdao.api as om
+
+from ..core.aic import case_topology, shed_weights
+from ..core.uvlm import loads
+from ._base import ExplicitStage, sizes, split
+
+WING = ("CL", "CD", "CY", "Cm")
+ROTOR = ("CT", "CQ", "CP")
+
+
+def coefficient_names(case):
+    return WING + (ROTOR if case.rotor is not None else ())
+
+
+class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
+    """Forces, moments and coefficients at every instance and their period means.
+
+    Inputs: ``gamma`` [M, P] m**2/s, ``bound_nodes`` [M, Nn, 3] m, ``bound_nodes_dot``
+    [M, Nn, 3] m/s, ``normal`` [M, P, 3], ``area`` [M, P] m**2, ``centroid`` [M, P, 3] m,
+    ``wake_nodes`` [M, Nw, 3] m, design parameters.
+    Outputs: ``force`` [M, 3] N, ``moment`` [M, 3] N*m (about ``reference.point``), and for
+    each of CL, CD, CY, Cm (and CT, CQ, CP for a rotor) ``<name>`` [M] at the instances and
+    ``<name>_mean`` [1], the period mean (the 0th Fourier coefficient = the instance mean).
+    """
+
+    def setup(self):
+        n = sizes(self.case)
+        M, P, Nn, Nw = n["M"], n["P"], n["Nn"], n["Nw"]
+        self.add_input("gamma", shape=(M, P), units="m**2/s")
+        self.add_input("bound_nodes", shape=(M, Nn, 3), units="m")
+        self.add_input("bound_nodes_dot", shape=(M, Nn, 3), units="m/s")
+        self.add_input("normal", shape=(M, P, 3))
+        self.add_input("area", shape=(M, P), units="m**2")
+        self.add_input("centroid", shape=(M, P, 3), units="m")
+        self.add_input("wake_nodes", shape=(M, Nw, 3), units="m")
+        self.add_parameter_inputs()
+        self.add_output("force", shape=(M, 3), units="N")
+        self.add_output("moment", shape=(M, 3), units="N*m")
+        for k in coefficient_names(self.case):
+            self.add_output(k, shape=(M,))
+        for k in coefficient_names(self.case):
+            self.add_output(f"{k}_mean", shape=(1,))
+
+    def compute_primal(self, *args):
+        (G, nodes, nodes_dot, normal, area, centroid, wake), params = split(args, self.n_params)
+        case = self.case_with(params)
+        top = case_topology(case)
+        geo = dict(nodes=nodes, normal=normal, area=area, centroid=centroid)
+        W = shed_weights(case, self.times(case))
+        _, force, moment, coef = loads(case, top, geo, dict(nodes=nodes_dot), wake, W, G)
+        names = coefficient_names(case)
+        return (force, moment, *(coef[k] for k in names),
+                *(jnp.mean(coef[k]).reshape(1) for k in names))

@@ -1,0 +1,37 @@
+"""Stage 2: wake geometry from the B-spline control points (paper eq. 11, theory sec. 6, 13)."""
+
+from __future__ import annotations
+
+import openmdao.api as om
+
+from ..core.aic import wake_nodes_and_velocity
+from ._base import ExplicitStage, sizes
+
+
+class WakeGeometryComp(ExplicitStage, om.JaxExplicitComponent):
+    """Wake nodes and marker velocities at every instance.
+
+    Inputs: ``wake_cp`` [n_free] (the free control points of ``case.wake_shape``, in the
+    order of :meth:`WakeShape.free_vector`; absent for a prescribed wake) and the design
+    parameters (the trailing-edge history depends on them).
+    Outputs: ``wake_nodes`` [M, Nw, 3] m, ``wake_velocity`` [M, Nw, 3] m/s
+    (``U = dX/dt + (1/dt) dX/deta``, eq. 13.5).
+    """
+
+    def setup(self):
+        n = sizes(self.case)
+        shape = self.case.wake_shape
+        self._shaped = shape is not None and shape.n_free() > 0
+        if self._shaped:
+            self.add_input("wake_cp", val=shape.free_vector(), desc="free wake control points")
+        self.add_parameter_inputs()
+        self.add_output("wake_nodes", shape=(n["M"], n["Nw"], 3), units="m")
+        self.add_output("wake_velocity", shape=(n["M"], n["Nw"], 3), units="m/s")
+
+    def compute_primal(self, *args):
+        cp, params = (args[0], args[1:]) if self._shaped else (None, args)
+        case = self.case_with(params)
+        if self._shaped:
+            case = case.replace(wake_shape=case.wake_shape.with_free_vector(cp))
+        X, U = wake_nodes_and_velocity(case, self.times(case))
+        return X, U

@@ -1,0 +1,54 @@
+"""Stage 6: the force-free wake residual and objective (theory eq. 13.5-13.6)."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import openmdao.api as om
+
+from ..core.aic import case_topology, shed_weights
+from ..core.residual import residual_at, residual_terms
+from ..core.uvlm import shed_circulation
+from ._base import ExplicitStage, sizes, split
+
+
+class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
+    """Wake-node residual ``r = U - v_inf - v_ind`` and the dimensionless objective J.
+
+    Option ``regularization``: the paper's r1..r6 as ``{family: weight}``.
+    Inputs: ``gamma`` [M, P] m**2/s, ``bound_nodes`` [M, Nn, 3] m, ``wake_nodes`` and
+    ``wake_velocity`` [M, Nw, 3] m and m/s, ``wake_cp`` [n_free] (if the wake is shaped),
+    design parameters.
+    Outputs: ``wake_residual`` [M, Nw, 3] m/s, ``wake_objective`` [1] (eq. 13.6).
+    """
+
+    def initialize(self):
+        super().initialize()
+        self.options.declare("regularization", default=None, types=(dict, type(None)),
+                             recordable=False, desc="{family: weight}, the paper's r1..r6")
+
+    def setup(self):
+        n = sizes(self.case)
+        M, P, Nn, Nw = n["M"], n["P"], n["Nn"], n["Nw"]
+        shape = self.case.wake_shape
+        self._shaped = shape is not None and shape.n_free() > 0
+        self.add_input("gamma", shape=(M, P), units="m**2/s")
+        self.add_input("bound_nodes", shape=(M, Nn, 3), units="m")
+        self.add_input("wake_nodes", shape=(M, Nw, 3), units="m")
+        self.add_input("wake_velocity", shape=(M, Nw, 3), units="m/s")
+        if self._shaped:
+            self.add_input("wake_cp", val=shape.free_vector())
+        self.add_parameter_inputs()
+        self.add_output("wake_residual", shape=(M, Nw, 3), units="m/s")
+        self.add_output("wake_objective", shape=(1,))
+
+    def compute_primal(self, *args):
+        stage, params = split(args, self.n_params)
+        G, nodes, X, U = stage[:4]
+        case = self.case_with(params)
+        if self._shaped:
+            case = case.replace(wake_shape=case.wake_shape.with_free_vector(stage[4]))
+        te = case_topology(case).te
+        Gw = shed_circulation(shed_weights(case, self.times(case)), G, te)
+        r = residual_at(case, X, U, nodes, G, Gw.reshape(G.shape[0], -1))
+        J = jnp.sum(residual_terms(case, r, self.options["regularization"]) ** 2)
+        return r, J.reshape(1)

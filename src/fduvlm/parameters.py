@@ -1,0 +1,131 @@
+"""Named design parameters of a case: which float leaves of a :class:`~fduvlm.Case` an
+outside optimiser (OpenMDAO, casadi) may set, with their units.
+
+A :class:`Parameter` names a leaf by a path into the case, e.g. ``"omega"``,
+``"flow.density"``, ``"surfaces[*].geometry.pitch"`` (every surface: all blades of a rotor
+share it), ``"surfaces[0].geometry.twist"`` or ``"surfaces[*].motion.amplitude"``. Setting
+parameters rebuilds the immutable case with traced values in those leaves, so the whole core
+stays differentiable in them. No physics here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+
+from .errors import FduvlmInputError
+
+_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\*|\d+)\])?$")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A design parameter: ``name`` (the variable name outside), ``path`` into the case,
+    ``units`` (an OpenMDAO unit string or None), ``shape`` of the leaf (``()`` scalar,
+    ``(3,)`` a vector such as ``flow.velocity``)."""
+
+    name: str
+    path: str
+    units: str | None = None
+    shape: tuple = ()
+
+
+# common parameters with their units (paths as the builders lay cases out)
+def pitch(name="pitch"):
+    return Parameter(name, "surfaces[*].geometry.pitch", "rad")
+
+
+def twist(name="twist"):
+    return Parameter(name, "surfaces[*].geometry.twist", "rad")
+
+
+def chord(name="chord"):
+    return Parameter(name, "surfaces[*].geometry.chord", "m")
+
+
+def omega(name="omega"):
+    return Parameter(name, "omega", "rad/s")
+
+
+def _parts(path):
+    out = []
+    for p in path.split("."):
+        m = _PART.match(p)
+        if m is None:
+            raise FduvlmInputError("parameter.path", path,
+                                   "dotted attribute names, each optionally indexed [i] or [*]")
+        out.append((m.group(1), m.group(2)))
+    return out
+
+
+def _get(obj, parts):
+    if not parts:
+        return obj
+    (attr, idx), rest = parts[0], parts[1:]
+    if not hasattr(obj, attr):
+        raise FduvlmInputError("parameter.path", attr,
+                               f"an attribute of {type(obj).__name__}")
+    v = getattr(obj, attr)
+    if idx is None:
+        return _get(v, rest)
+    items = v if idx == "*" else (v[int(idx)],)
+    return _get(items[0], rest)
+
+
+def _set(obj, parts, value):
+    (attr, idx), rest = parts[0], parts[1:]
+    if not hasattr(obj, attr):
+        raise FduvlmInputError("parameter.path", attr,
+                               f"an attribute of {type(obj).__name__}")
+    v = getattr(obj, attr)
+    if idx is None:
+        new = _set(v, rest, value) if rest else value
+    else:
+        if not isinstance(v, tuple):
+            raise FduvlmInputError("parameter.path", attr, "only tuples may be indexed")
+        sel = range(len(v)) if idx == "*" else (int(idx),)
+        if any(i >= len(v) for i in sel):
+            raise FduvlmInputError("parameter.path", f"{attr}[{idx}]",
+                                   f"an index below {len(v)}")
+        new = tuple((_set(x, rest, value) if rest else value) if i in sel else x
+                    for i, x in enumerate(v))
+    return dataclasses.replace(obj, **{attr: new})
+
+
+def value_of(case, param: Parameter):
+    """The current value of ``param`` in ``case`` (numpy, shape ``param.shape``)."""
+    v = _get(case, _parts(param.path))
+    if v is None:
+        raise FduvlmInputError(f"parameter {param.name!r}", param.path,
+                               "a path to a float leaf of the case (this one is None)")
+    a = np.asarray(v, dtype=float)
+    if a.shape != tuple(param.shape):
+        raise FduvlmInputError(f"parameter {param.name!r}.shape", param.shape,
+                               f"the leaf's shape {a.shape}")
+    return a
+
+
+def apply(case, params, values):
+    """``case`` with every ``params[i]`` set to ``values[i]`` (traced values allowed)."""
+    for p, v in zip(params, values, strict=True):
+        parts = _parts(p.path)
+        v = jnp.reshape(v, p.shape)
+        if isinstance(_get(case, parts), tuple):  # vectors are tuples of floats in a case
+            v = tuple(v[i] for i in range(v.shape[0]))
+        case = _set(case, parts, v)
+    return case
+
+
+def check(case, params):
+    """Validate names and paths; returns the initial values (list of numpy arrays)."""
+    names = [p.name for p in params]
+    if len(set(names)) != len(names):
+        raise FduvlmInputError("parameters", names, "distinct names")
+    for p in params:
+        if not isinstance(p, Parameter):
+            raise FduvlmInputError("parameters", p, "fduvlm.parameters.Parameter entries")
+    return [value_of(case, p) for p in params]

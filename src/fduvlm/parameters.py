@@ -62,35 +62,35 @@ def _parts(path):
     return out
 
 
+def _step(obj, part):
+    """``(attribute value, selected indices or None)`` for one path part, checked."""
+    attr, idx = part
+    if not hasattr(obj, attr):
+        raise FduvlmInputError("parameter.path", attr, f"an attribute of {type(obj).__name__}")
+    v = getattr(obj, attr)
+    if idx is None:
+        return v, None
+    if not isinstance(v, tuple):
+        raise FduvlmInputError("parameter.path", attr, "only tuples may be indexed")
+    sel = tuple(range(len(v))) if idx == "*" else (int(idx),)
+    if not sel or any(i >= len(v) for i in sel):
+        raise FduvlmInputError("parameter.path", f"{attr}[{idx}]", f"an index below {len(v)}")
+    return v, sel
+
+
 def _get(obj, parts):
     if not parts:
         return obj
-    (attr, idx), rest = parts[0], parts[1:]
-    if not hasattr(obj, attr):
-        raise FduvlmInputError("parameter.path", attr,
-                               f"an attribute of {type(obj).__name__}")
-    v = getattr(obj, attr)
-    if idx is None:
-        return _get(v, rest)
-    items = v if idx == "*" else (v[int(idx)],)
-    return _get(items[0], rest)
+    v, sel = _step(obj, parts[0])
+    return _get(v if sel is None else v[sel[0]], parts[1:])
 
 
 def _set(obj, parts, value):
-    (attr, idx), rest = parts[0], parts[1:]
-    if not hasattr(obj, attr):
-        raise FduvlmInputError("parameter.path", attr,
-                               f"an attribute of {type(obj).__name__}")
-    v = getattr(obj, attr)
-    if idx is None:
+    (attr, _), rest = parts[0], parts[1:]
+    v, sel = _step(obj, parts[0])
+    if sel is None:
         new = _set(v, rest, value) if rest else value
     else:
-        if not isinstance(v, tuple):
-            raise FduvlmInputError("parameter.path", attr, "only tuples may be indexed")
-        sel = range(len(v)) if idx == "*" else (int(idx),)
-        if any(i >= len(v) for i in sel):
-            raise FduvlmInputError("parameter.path", f"{attr}[{idx}]",
-                                   f"an index below {len(v)}")
         new = tuple((_set(x, rest, value) if rest else value) if i in sel else x
                     for i, x in enumerate(v))
     return dataclasses.replace(obj, **{attr: new})

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import openmdao.api as om
 
 from ..core.aic import case_topology, shed_weights
-from ..core.residual import residual_at, residual_terms
+from ..core.residual import residual_at, residual_terms, row_weights
 from ..core.uvlm import shed_circulation
 from ._base import ExplicitStage, sizes, split
 
@@ -18,7 +18,8 @@ class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
     Inputs: ``gamma`` [M, P] m**2/s, ``bound_nodes`` [M, Nn, 3] m, ``wake_nodes`` and
     ``wake_velocity`` [M, Nw, 3] m and m/s, ``wake_cp`` [n_free] (if the wake is shaped),
     design parameters.
-    Outputs: ``wake_residual`` [M, Nw, 3] m/s, ``wake_objective`` [1] (eq. 13.6).
+    Outputs: ``wake_residual`` [M, Nw, 3] m/s, the weighted residual ``w_eta r`` (zero on
+    the trailing-edge row and the truncated last row, eq. 13.6), ``wake_objective`` [1].
     """
 
     def initialize(self):
@@ -51,4 +52,4 @@ class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
         Gw = shed_circulation(shed_weights(case, self.times(case)), G, te)
         r = residual_at(case, X, U, nodes, G, Gw.reshape(G.shape[0], -1))
         J = jnp.sum(residual_terms(case, r, self.options["regularization"]) ** 2)
-        return r, J.reshape(1)
+        return row_weights(case)[None, :, None] * r, J.reshape(1)

@@ -1,0 +1,104 @@
+"""OpenMDAO components: each one's partials and the group's reverse-mode totals against
+finite differences, and exact equivalence with the core solve."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import openmdao.api as om
+import pytest
+from openmdao.utils.assert_utils import assert_check_partials, assert_check_totals
+
+from fduvlm import parameters as P
+from fduvlm.core.residual import objective
+from fduvlm.core.uvlm import solve_case
+from fduvlm.errors import FduvlmInputError
+from fduvlm.openmdao import UVLMGroup
+
+from .conftest import PARAMS
+
+STAGES = ("bound_mesh", "wake_geometry", "influence", "circulation", "loads", "wake_residual")
+
+
+def problem(case, params=PARAMS, mode="rev", **kw):
+    prob = om.Problem(reports=False)
+    prob.model.add_subsystem("uvlm", UVLMGroup(case=case, parameters=params, **kw),
+                             promotes=["*"])
+    prob.setup(mode=mode)
+    prob.run_model()
+    return prob
+
+
+@pytest.fixture(scope="module")
+def rotor_prob(om_case):
+    return problem(om_case, regularization={"Dr": 0.1})
+
+
+def test_group_equals_core_solve(rotor_prob, om_case):
+    sol = solve_case(om_case)
+    np.testing.assert_allclose(rotor_prob["gamma"], sol.gamma, rtol=1e-10, atol=1e-10)
+    for k in ("CT", "CQ", "CP", "CL", "CD"):
+        np.testing.assert_allclose(rotor_prob[k], sol.coefficients[k], rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(rotor_prob[f"{k}_mean"], sol.mean[k], rtol=1e-10,
+                                   atol=1e-10)
+    J = objective(om_case, sol, {"Dr": 0.1})
+    np.testing.assert_allclose(rotor_prob["wake_objective"], J, rtol=1e-10)
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_partials(rotor_prob, stage):
+    data = rotor_prob.check_partials(includes=[f"uvlm.{stage}"], method="fd", form="central",
+                                     step=1e-6, compact_print=True, out_stream=None)
+    assert data, f"no partials checked for {stage}"
+    assert_check_partials(data, atol=2e-6, rtol=2e-5)
+
+
+def test_totals_reverse(rotor_prob):
+    data = rotor_prob.check_totals(of=["CT_mean", "CP_mean", "CT", "wake_objective"],
+                                   wrt=["pitch", "twist", "omega", "wake_cp"], method="fd",
+                                   form="central", step=1e-6, out_stream=None)
+    assert_check_totals(data, atol=1e-7, rtol=1e-5)
+
+
+def test_totals_equal_jax_gradient(rotor_prob, om_case):
+    tot = rotor_prob.compute_totals(of=["CT_mean"], wrt=["pitch", "twist", "omega"])
+
+    def ct(x):
+        return solve_case(P.apply(om_case, PARAMS, [x[0], x[1], x[2]])).mean["CT"]
+
+    x0 = jnp.array([rotor_prob[p.name][0] for p in PARAMS])
+    g = np.asarray(jax.grad(ct)(x0))
+    got = [tot["CT_mean", p.name][0, 0] for p in PARAMS]
+    np.testing.assert_allclose(got, g, rtol=1e-10)
+
+
+def test_wing_parameters_with_units(om_wing):
+    params = (P.Parameter("amplitude", "surfaces[*].motion.amplitude", "m"),
+              P.Parameter("rho", "flow.density", "kg/m**3"),
+              P.Parameter("v_inf", "flow.velocity", "m/s", (3,)))
+    prob = problem(om_wing, params)
+    assert "wake_residual" not in [s.name for s in prob.model.uvlm.system_iter()]
+    sol = solve_case(om_wing)
+    np.testing.assert_allclose(prob["CL"], sol.coefficients["CL"], rtol=1e-10, atol=1e-10)
+    data = prob.check_totals(of=["CD_mean", "CL", "force"], wrt=["amplitude", "rho", "v_inf"],
+                             method="fd", form="central", step=1e-6, out_stream=None)
+    assert_check_totals(data, atol=1e-7, rtol=1e-5)
+    # units: the amplitude in cm moves the wing by the same metres
+    prob2 = om.Problem(reports=False)
+    ivc = prob2.model.add_subsystem("ivc", om.IndepVarComp())
+    ivc.add_output("amp_cm", 10.0, units="cm")
+    prob2.model.add_subsystem("uvlm", UVLMGroup(case=om_wing, parameters=params[:1]))
+    prob2.model.connect("ivc.amp_cm", "uvlm.amplitude")
+    prob2.setup()
+    prob2.run_model()
+    np.testing.assert_allclose(prob2["uvlm.CL"], prob["CL"], rtol=1e-12)
+
+
+def test_bad_parameter_path(om_wing):
+    with pytest.raises(FduvlmInputError, match="parameter.path"):
+        problem(om_wing, (P.Parameter("x", "surfaces[*].geometry.no_such_thing"),))
+    with pytest.raises(FduvlmInputError, match="index below"):
+        problem(om_wing, (P.Parameter("x", "surfaces[3].geometry.span", "m"),))
+    with pytest.raises(FduvlmInputError, match="shape"):
+        problem(om_wing, (P.Parameter("v", "flow.velocity", "m/s"),))
+    with pytest.raises(FduvlmInputError, match="distinct"):
+        problem(om_wing, (P.pitch("a"), P.twist("a")))

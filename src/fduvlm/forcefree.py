@@ -135,7 +135,7 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
         ok, msg = bool(res.status > 0), str(res.message)
         record(x, Jf, res.grad)
     else:
-        x, Jf, nit, ok, msg = _ipopt(vg, x0, maxiter, gtol, record)
+        x, Jf, nit, ok, msg = _ipopt(lambda x: J(x)[0], vg, x0, maxiter, gtol, record)
     x = np.asarray(x)
     Jf = float(vg(jnp.asarray(x))[0])
     if not ok:
@@ -150,64 +150,14 @@ def _mean(sol):
     return {k: v for k, v in sol.mean.items() if k in ("CL", "CD", "CT", "CP")}
 
 
-def _ipopt(vg, x0, maxiter, tol, record):
-    """IPOPT (from the casadi wheel) on J with the JAX gradient in a casadi Callback."""
-    try:
-        import casadi as ca
-    except ImportError:  # pragma: no cover
-        raise FduvlmInputError("wake.optimizer", "ipopt",
-                               "needs casadi: pip install 'fduvlm[casadi]'") from None
+def _ipopt(fun, vg, x0, maxiter, tol, record):
+    """IPOPT (from the casadi wheel) on J with the JAX gradient (adjoint) through
+    :func:`fduvlm.casadi.jax_callback`."""
+    from .casadi import _casadi, jax_callback
+
+    ca = _casadi()
     n = x0.size
-
-    class Grad(ca.Callback):
-        def __init__(self):
-            ca.Callback.__init__(self)
-            self.construct("fduvlm_grad", {})
-
-        def get_n_in(self):
-            return 2
-
-        def get_n_out(self):
-            return 1
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense(n, 1) if i == 0 else ca.Sparsity.dense(1, 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(1, n)
-
-        def eval(self, arg):
-            g = np.asarray(vg(jnp.asarray(np.asarray(arg[0]).ravel()))[1])
-            return [ca.DM(g).T]
-
-    class Obj(ca.Callback):
-        def __init__(self):
-            ca.Callback.__init__(self)
-            self.grad = Grad()
-            self.construct("fduvlm_objective", {})
-
-        def get_n_in(self):
-            return 1
-
-        def get_n_out(self):
-            return 1
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense(n, 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(1, 1)
-
-        def eval(self, arg):
-            return [float(vg(jnp.asarray(np.asarray(arg[0]).ravel()))[0])]
-
-        def has_jacobian(self):
-            return True
-
-        def get_jacobian(self, name, inames, onames, opts):
-            return self.grad
-
-    obj = Obj()
+    obj = jax_callback(fun, n, 1, "fduvlm_wake_objective")
     xs = ca.MX.sym("x", n)
     nlp = {"x": xs, "f": obj(xs)}
     solver = ca.nlpsol("wake", "ipopt", nlp, {

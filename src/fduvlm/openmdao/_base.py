@@ -42,8 +42,9 @@ class CaseStage:
     # OpenMDAO 3.45 evaluates compute_primal eagerly in compute() and re-derives the vjp
     # (un-jitted) whenever the inputs change; for these stages that cost ~1 s per run on the
     # smallest case. Here the primal, its jvp and its linearisation are each jitted once per
-    # component, and the linearisation (a jax.vjp closure, a pytree of residual arrays) is
-    # kept until the inputs change.
+    # component, and the linearisation (a jax.vjp closure: a pytree of residual arrays) is
+    # kept until the inputs change. Once reverse-mode products have been asked for, the
+    # primal evaluation itself returns the linearisation (one forward pass serves both).
     def _jax_fns(self):
         fns = getattr(self, "_fduvlm_fns", None)
         if fns is None:
@@ -53,18 +54,30 @@ class CaseStage:
 
             fns = dict(
                 primal=jax.jit(f),
+                primal_lin=jax.jit(lambda *a: jax.vjp(f, *a)),
                 jvp=jax.jit(lambda x, dx: jax.jvp(f, x, dx)[1]),
                 lin=jax.jit(lambda x: jax.vjp(f, *x)[1]),
                 apply=jax.jit(lambda fn, ct: fn(ct)),
             )
             self._fduvlm_fns = fns
             self._fduvlm_lin = (None, None)
+            self._fduvlm_rev = False
         return fns
+
+    def _evaluate(self, key, x):
+        """Primal outputs of ``x``; keeps the linearisation once reverse mode is in use."""
+        fns = self._jax_fns()
+        if not self._fduvlm_rev:
+            return fns["primal"](*x)
+        out, lin = fns["primal_lin"](*x)
+        self._fduvlm_lin = (key, lin)
+        return out
 
     def _products(self, key, x, mode, tangents=None, cotangents=None):
         fns = self._jax_fns()
         if mode == "fwd":
             return fns["jvp"](x, tangents)
+        self._fduvlm_rev = True
         if self._fduvlm_lin[0] != key:
             self._fduvlm_lin = (key, fns["lin"](x))
         return fns["apply"](self._fduvlm_lin[1], cotangents)
@@ -100,7 +113,7 @@ class ExplicitStage(CaseStage):
     """Explicit fduvlm stage: jitted compute and matrix-free products."""
 
     def compute(self, inputs, outputs, discrete_inputs=None, discrete_outputs=None):
-        outputs.set_vals(self._jax_fns()["primal"](*inputs.values()))
+        outputs.set_vals(self._evaluate(inputs.get_hash(), tuple(inputs.values())))
 
     def _compute_jacvec_product(self, inputs, d_inputs, d_outputs, mode, discrete_inputs=None):
         x = tuple(inputs.values())

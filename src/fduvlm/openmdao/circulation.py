@@ -9,7 +9,6 @@ import openmdao.api as om
 from ..core.solve import (
     apply_operator,
     factor,
-    harmonic_solve,
     solve_factored,
     solve_factored_transpose,
 )
@@ -34,7 +33,6 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
         self.add_input("b", shape=(M, P), units="m/s")
         self.add_output("gamma", shape=(M, P), units="m**2/s")
         te = jnp.asarray(self.te)
-        self._solve = jax.jit(lambda A, C, b: harmonic_solve(A, C, te, b))
         self._factor = jax.jit(lambda A, C: factor(A, C, te))
         self._fwd = jax.jit(solve_factored)
         self._rev = jax.jit(solve_factored_transpose)
@@ -65,14 +63,22 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
             d_inputs.set_vals(d[:3])
             d_outputs.set_vals(d[3:])
 
+    def _factors_for(self, inputs):
+        key = inputs.get_hash()
+        if self._factors is None or self._factors[0] != key:
+            self._factors = (key, self._factor(inputs["A"], inputs["C"]))
+        return self._factors[1]
+
     def solve_nonlinear(self, inputs, outputs):
-        outputs["gamma"] = self._solve(inputs["A"], inputs["C"], inputs["b"])
+        # the same Schur-complement solve as core.solve.harmonic_solve; its factors are kept
+        # for linearize / solve_linear at this point
+        outputs["gamma"] = self._fwd(self._factors_for(inputs), inputs["b"])
 
     def linearize(self, inputs, outputs, partials):
-        self._factors = self._factor(inputs["A"], inputs["C"])
+        self._factors_for(inputs)
 
     def solve_linear(self, d_outputs, d_residuals, mode):
         if mode == "fwd":
-            d_outputs["gamma"] = self._fwd(self._factors, d_residuals["gamma"])
+            d_outputs["gamma"] = self._fwd(self._factors[1], d_residuals["gamma"])
         else:
-            d_residuals["gamma"] = self._rev(self._factors, d_outputs["gamma"])
+            d_residuals["gamma"] = self._rev(self._factors[1], d_outputs["gamma"])

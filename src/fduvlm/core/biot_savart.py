@@ -7,9 +7,13 @@ Segment from ``a`` to ``b`` and field point ``p``; ``r1 = p - a``, ``r2 = p - b`
 
 The term ``rc^2 |r0|^2`` regularises ``|r1 x r2|^2 = h^2 |r0|^2`` (h: distance to the
 filament's line), so the swirl of a long segment is ``h / (2 pi (h^2 + rc^2))`` (a Scully
-core of radius rc), independent of the segment length. It is finite and differentiable
-everywhere, and a segment induces exactly zero velocity on its own line (in particular at
-its own midpoint, which removes self-induction in the loads without a special case).
+core of radius rc), independent of the segment length. The unit vectors of the end terms are
+smoothed on a tenth of it, ``r1 / sqrt(|r1|^2 + (0.1 rc)^2)`` (eq. 3.1a), so that the kernel
+is also differentiable at the segment's end points (where wake nodes sit on the ends of bound
+and wake segments); away from them this changes v by O((0.1 rc)^2 / |r|^2). It is finite and
+differentiable everywhere, and a segment induces exactly zero velocity on its own line (in
+particular at its own midpoint, which removes self-induction in the loads without a special
+case).
 
 All evaluations are chunked over field points with ``lax.map`` so that the working set is
 bounded by a memory budget, and each chunk is wrapped in ``jax.checkpoint`` so that reverse
@@ -27,23 +31,25 @@ FOUR_PI_INV = 1.0 / (4.0 * math.pi)
 _TINY = 1e-30  # m^2 floor inside the square roots: keeps gradients finite at r = 0
 _TINY4 = 1e-60  # m^4 floor of the denominator (zero-length segment at its own point)
 DEFAULT_CORE = 1e-3  # core radius as a fraction of the reference chord
+END_SMOOTHING = 0.1  # end terms smoothed on this fraction of the core radius (eq. 3.1a)
 DEFAULT_BUDGET = 256 * 2**20  # bytes for one chunk's working set
 
 
-def _components(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2):
+def _components(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
     """Eq. 3.1 on separate x, y, z components (broadcasting): returns the scalar factor
     ``f`` and the cross product ``r1 x r2`` so that ``v = f * (r1 x r2)``.
 
-    ``l2 = rc^2 |r0|^2`` (+ a tiny floor). Components are kept apart (structure of arrays):
-    XLA vectorises this form several times better than an ``[..., 3]`` layout.
+    ``l2 = rc^2 |r0|^2`` (+ a tiny floor); ``e2 = (0.1 rc)^2`` (+ a tiny floor) smooths the
+    end terms, ``r1 / sqrt(|r1|^2 + e2)`` (eq. 3.1a). Components are kept apart (structure of
+    arrays): XLA vectorises this form several times better than an ``[..., 3]`` layout.
     """
     r1x, r1y, r1z = px - ax, py - ay, pz - az
     r2x, r2y, r2z = r1x - r0x, r1y - r0y, r1z - r0z
     cx = r1y * r2z - r1z * r2y
     cy = r1z * r2x - r1x * r2z
     cz = r1x * r2y - r1y * r2x
-    i1 = jax.lax.rsqrt(r1x * r1x + r1y * r1y + r1z * r1z + _TINY)
-    i2 = jax.lax.rsqrt(r2x * r2x + r2y * r2y + r2z * r2z + _TINY)
+    i1 = jax.lax.rsqrt(r1x * r1x + r1y * r1y + r1z * r1z + e2)
+    i2 = jax.lax.rsqrt(r2x * r2x + r2y * r2y + r2z * r2z + e2)
     proj = r0x * (r1x * i1 - r2x * i2) + r0y * (r1y * i1 - r2y * i2) + r0z * (r1z * i1 - r2z * i2)
     f = FOUR_PI_INV * proj / (cx * cx + cy * cy + cz * cz + l2)
     return f, cx, cy, cz
@@ -56,9 +62,9 @@ def segment_table(a, b, rc2):
     return jnp.stack([a[:, 0], a[:, 1], a[:, 2], r0[:, 0], r0[:, 1], r0[:, 2], l2])
 
 
-def _chunk_kernel(p, table):
+def _chunk_kernel(p, table, rc2):
     """``f, cx, cy, cz`` of shape ``[c, S]`` for points ``p[c, 3]`` and a segment table."""
-    return _components(p[:, 0:1], p[:, 1:2], p[:, 2:3], *table)
+    return _components(p[:, 0:1], p[:, 1:2], p[:, 2:3], *table, END_SMOOTHING**2 * rc2 + _TINY)
 
 
 def segment_kernel(p, a, b, rc2):
@@ -71,7 +77,8 @@ def segment_kernel(p, a, b, rc2):
     r0 = b - a
     l2 = rc2 * jnp.sum(r0 * r0, axis=-1) + _TINY4
     f, cx, cy, cz = _components(p[..., 0], p[..., 1], p[..., 2], a[..., 0], a[..., 1],
-                                a[..., 2], r0[..., 0], r0[..., 1], r0[..., 2], l2)
+                                a[..., 2], r0[..., 0], r0[..., 1], r0[..., 2], l2,
+                                END_SMOOTHING**2 * rc2 + _TINY)
     return jnp.stack([f * cx, f * cy, f * cz], axis=-1)
 
 
@@ -148,7 +155,7 @@ def induced_velocity(points, a, b, gamma, rc2, budget: int = DEFAULT_BUDGET):
 
     def chunk(pts, inst):
         (p,), (tab, g) = pts, inst
-        f, cx, cy, cz = _chunk_kernel(p, tab)
+        f, cx, cy, cz = _chunk_kernel(p, tab, rc2)
         f = f * g
         return jnp.stack([jnp.sum(f * cx, 1), jnp.sum(f * cy, 1), jnp.sum(f * cz, 1)], -1)
 
@@ -182,7 +189,7 @@ def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
 
     def chunk(pts, inst):
         (p, n), (tab, *pargs) = pts, inst
-        f, cx, cy, cz = _chunk_kernel(p, tab)
+        f, cx, cy, cz = _chunk_kernel(p, tab, rc2)
         w = f * (cx * n[:, 0:1] + cy * n[:, 1:2] + cz * n[:, 2:3])  # [c, S]
         r = rings(w)  # [c, R]
         return r if post is None else post(r, *pargs)

@@ -7,10 +7,8 @@ prescribed wake r = -v_ind exactly. The objective (13.6) is
 
     J = sum_i,eta,s w_eta |r|^2 / (M * n_nodes * U_ref^2) + sum_fam reg_fam sum (p - p0)^2
 
-with row weights w_eta (1, except the first and the last node row: weight 0 -- the first is the
-trailing edge itself, which no family moves and where the kernel is evaluated at the end points
-of the bound trailing segments (continuous but not differentiable there); the last is the
-truncated end of the wake, where the missing rows' induction dominates), normalised by
+with row weights w_eta (1, except the last node row: weight 0 -- it is the truncated end of the
+wake, where the missing rows' induction dominates and no parameter can fix it), normalised by
 the number of residuals and the reference speed so that J is dimensionless, and the paper's
 regularisation r1..r6 on the control points (p0 = 1 for D families, 0 for c families).
 """
@@ -40,12 +38,11 @@ def residual_at(case, X, U, bound_nodes, G, Gw):
 
 
 def row_weights(case):
-    """``w[Nw]``: 1 for every node, 0 on the first and the last node row of each surface
-    (eq. 13.6)."""
+    """``w[Nw]``: 1 for every node, 0 on the last node row of each surface (eq. 13.6)."""
     top = case_topology(case)
     out = []
     for (_, ns) in top.shapes:
-        w = jnp.ones((top.nw + 1, ns + 1)).at[0].set(0.0).at[-1].set(0.0)
+        w = jnp.ones((top.nw + 1, ns + 1)).at[-1].set(0.0)
         out.append(w.reshape(-1))
     return jnp.concatenate(out)
 

@@ -2,6 +2,7 @@
 :class:`UVLMGroup` (``pip install 'fduvlm[openmdao]'``). Thin adapters: every component calls
 ``fduvlm.core``."""
 
+from ._base import sizes
 from .bound_mesh import BoundMeshComp
 from .circulation import CirculationComp
 from .group import UVLMGroup
@@ -10,5 +11,5 @@ from .loads import LoadsComp
 from .wake_geometry import WakeGeometryComp
 from .wake_residual import WakeResidualComp
 
-__all__ = ["BoundMeshComp", "CirculationComp", "InfluenceComp", "LoadsComp", "UVLMGroup",
+__all__ = ["BoundMeshComp", "CirculationComp", "InfluenceComp", "LoadsComp", "UVLMGroup", "sizes",
            "WakeGeometryComp", "WakeResidualComp"]

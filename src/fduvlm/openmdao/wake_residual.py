@@ -19,7 +19,7 @@ class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
     ``wake_velocity`` [M, Nw, 3] m and m/s, ``wake_cp`` [n_free] (if the wake is shaped),
     design parameters.
     Outputs: ``wake_residual`` [M, Nw, 3] m/s, the weighted residual ``w_eta r`` (zero on
-    the trailing-edge row and the truncated last row, eq. 13.6), ``wake_objective`` [1].
+    the truncated last node row, eq. 13.6), ``wake_objective`` [1].
     """
 
     def initialize(self):

@@ -10,7 +10,7 @@ control points in (wake age, span): 33 wake design variables, 35 in all.
 Problem (SLSQP):
 
     minimise   CP_mean / CP_0 + J_wake / J_0         (J_wake: eq. 13.6, J_0 prescribed wake)
-    subject to CT_mean = CT_0,  pitch in [30, 60] deg,  twist in [-30, 10] deg
+    subject to CT_mean = CT_0,  pitch in [30, 80] deg,  twist in [-50, 10] deg
 
 The two terms are normalised by their starting values, so a unit of relative power trades
 against a unit of relative wake residual; the wake term drives the wake toward force-free
@@ -64,9 +64,9 @@ def build(case, maxiter=30, recorder=None, fd=False):
     if recorder is not None:
         prob.driver.add_recorder(recorder)
         prob.driver.recording_options["includes"] = ["CT_mean", "CP_mean", "wake_objective"]
-    prob.model.add_design_var("pitch", lower=math.radians(30), upper=math.radians(60),
+    prob.model.add_design_var("pitch", lower=math.radians(30), upper=math.radians(80),
                               units="rad")
-    prob.model.add_design_var("twist", lower=math.radians(-30), upper=math.radians(10),
+    prob.model.add_design_var("twist", lower=math.radians(-50), upper=math.radians(10),
                               units="rad")
     prob.model.add_design_var("wake_cp", lower=-2.0, upper=3.0)
     prob.model.add_objective("f")
@@ -156,7 +156,8 @@ def main():
     cost, err = derivative_cost(case)
     summary = {
         "success": bool(result.success), "exit_status": str(result.exit_status),
-        "driver_wall_s": wall, "iterations": len(hist),
+        "driver_wall_s": wall, "driver_iterations": int(result.iter_count),
+        "recorded_cases": len(hist),
         "pitch_deg": [45.0, math.degrees(prob["pitch"][0])],
         "twist_deg": [0.0, math.degrees(prob["twist"][0])],
         "CT_mean": [before.mean["CT"], after.mean["CT"]],

@@ -1,0 +1,47 @@
+"""The MDO rotor example on a small mesh: the all-at-once problem lowers the design
+objective at the required thrust, the recorder holds the history, the N2 picture is drawn."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import openmdao.api as om
+import pytest
+
+EX = Path(__file__).resolve().parents[2] / "examples" / "mdo_rotor.py"
+
+
+def example():
+    spec = importlib.util.spec_from_file_location("mdo_rotor_example", EX)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["mdo_rotor_example"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+def test_small_mdo_rotor(tmp_path):
+    ex = example()
+    case = ex.make_case(ns=3, rows=12, ncp=4, ncp_span=2)
+    rec = om.SqliteRecorder(str(tmp_path / "h.sql"))
+    prob, ref = ex.build(case, maxiter=40, recorder=rec)
+    prob.final_setup()
+    from fduvlm.openmdao.n2 import connections, n2_picture
+
+    order, conns = connections(prob)
+    assert order[:3] == ["design inputs", "uvlm.bound_mesh", "uvlm.wake_geometry"]
+    assert "gamma" in conns[("uvlm.circulation", "uvlm.loads")]
+    assert n2_picture(prob, tmp_path / "n2.png").stat().st_size > 1000
+    prob.run_model()
+    f0 = float(prob["f"][0])
+    np.testing.assert_allclose(f0, 2.0, rtol=1e-10)  # both terms normalised by their start
+    result = prob.run_driver()
+    prob.cleanup()
+    assert result.success
+    np.testing.assert_allclose(prob["CT_mean"], ref["CT0"], rtol=1e-6)
+    assert float(prob["f"][0]) < 0.8 * f0
+    assert float(prob["CP_mean"][0]) < ref["CP0"]
+    assert float(prob["wake_objective"][0]) < ref["J0"]
+    cr = om.CaseReader(str(tmp_path / "h.sql"))
+    assert len(cr.list_cases("driver", out_stream=None)) >= 2

@@ -106,3 +106,36 @@ def test_reverse_mode_through_chunks_matches_forward():
     d = jnp.asarray(rng.normal(size=a.shape))
     jv = jax.jvp(f, (a,), (d,))[1]
     np.testing.assert_allclose(jnp.sum(gr * d), jv, rtol=1e-10)
+
+
+def test_hand_written_adjoint_equals_autodiff():
+    """The custom VJP of the kernel (theory eq. 3.5) equals autodiff of the plain kernel, for
+    points near segment ends and lines, with respect to points, ends, strengths and core."""
+    from fduvlm.core import biot_savart as bs
+
+    rng = np.random.default_rng(3)
+    a = jnp.asarray(rng.normal(size=(7, 3)))
+    b = a + jnp.asarray(rng.normal(size=(7, 3)))
+    p = jnp.concatenate([jnp.asarray(rng.normal(size=(5, 3))), a[:2] + 1e-4,
+                         0.5 * (a[2:4] + b[2:4])])
+    g = jnp.asarray(rng.normal(size=7))
+    w = jnp.asarray(rng.normal(size=(p.shape[0], 3)))
+
+    def loss(comp):
+        def f(p, a, b, g, rc2):
+            r0 = b - a
+            l2 = rc2 * jnp.sum(r0 * r0, -1) + bs._TINY4
+            e2 = bs.END_SMOOTHING**2 * rc2 + bs._TINY
+            fac, cx, cy, cz = comp(p[:, None, 0], p[:, None, 1], p[:, None, 2], a[None, :, 0],
+                                   a[None, :, 1], a[None, :, 2], r0[None, :, 0],
+                                   r0[None, :, 1], r0[None, :, 2], l2[None], e2)
+            v = jnp.stack([jnp.sum(g * fac * cx, 1), jnp.sum(g * fac * cy, 1),
+                           jnp.sum(g * fac * cz, 1)], -1)
+            return jnp.sum(w * v) + jnp.sum(fac**2)  # a cotangent on f as well
+        return f
+
+    args = (p, a, b, g, 1e-2)
+    got = jax.grad(loss(bs._components), argnums=(0, 1, 2, 3, 4))(*args)
+    ref = jax.grad(loss(bs._components_plain), argnums=(0, 1, 2, 3, 4))(*args)
+    for x, y in zip(got, ref, strict=True):
+        np.testing.assert_allclose(x, y, rtol=1e-10, atol=1e-12 * float(np.max(np.abs(y))))

@@ -35,7 +35,7 @@ END_SMOOTHING = 0.1  # end terms smoothed on this fraction of the core radius (e
 DEFAULT_BUDGET = 256 * 2**20  # bytes for one chunk's working set
 
 
-def _components(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
+def _components_plain(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
     """Eq. 3.1 on separate x, y, z components (broadcasting): returns the scalar factor
     ``f`` and the cross product ``r1 x r2`` so that ``v = f * (r1 x r2)``.
 
@@ -53,6 +53,60 @@ def _components(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
     proj = r0x * (r1x * i1 - r2x * i2) + r0y * (r1y * i1 - r2y * i2) + r0z * (r1z * i1 - r2z * i2)
     f = FOUR_PI_INV * proj / (cx * cx + cy * cy + cz * cz + l2)
     return f, cx, cy, cz
+
+
+
+@jax.custom_jvp
+def _components(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
+    return _components_plain(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2)
+
+
+@_components.defjvp
+def _components_jvp(primals, tangents):
+    """Hand-written tangent of eq. 3.1 (theory eq. 3.5), linear in the input tangents with
+    per-pair coefficients; reverse mode is its transpose, one fused pass instead of the
+    autodiff tape of every intermediate. With ``k = 1/(4 pi)``, ``c = r1 x r2``,
+    ``D = |c|^2 + l2``, ``i = (|r|^2 + e2)^-1/2``, ``u = r1 i1 - r2 i2``, ``f = k r0.u / D``:
+
+        df = A1.dr1 + A2.dr2 + (k/D) u.dr0 - (f/D) dl2 + Ae de2,     dc = dr1 x r2 + r1 x dr2
+        A1 = (k/D)(i1 r0 - i1^3 (r1.r0) r1) - (2f/D) r2 x c
+        A2 = -(k/D)(i2 r0 - i2^3 (r2.r0) r2) - (2f/D) c x r1
+        Ae = -(k/2D)(i1^3 r1.r0 - i2^3 r2.r0)
+
+    with ``dr1 = dp - da``, ``dr2 = dr1 - dr0``."""
+    px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2 = primals
+    dpx, dpy, dpz, dax, day, daz, d0x, d0y, d0z, dl2, de2 = tangents
+    r1x, r1y, r1z = px - ax, py - ay, pz - az
+    r2x, r2y, r2z = r1x - r0x, r1y - r0y, r1z - r0z
+    cx = r1y * r2z - r1z * r2y
+    cy = r1z * r2x - r1x * r2z
+    cz = r1x * r2y - r1y * r2x
+    i1 = jax.lax.rsqrt(r1x * r1x + r1y * r1y + r1z * r1z + e2)
+    i2 = jax.lax.rsqrt(r2x * r2x + r2y * r2y + r2z * r2z + e2)
+    ux, uy, uz = r1x * i1 - r2x * i2, r1y * i1 - r2y * i2, r1z * i1 - r2z * i2
+    kd = FOUR_PI_INV / (cx * cx + cy * cy + cz * cz + l2)
+    f = kd * (r0x * ux + r0y * uy + r0z * uz)
+    fd2 = 2.0 * f * kd / FOUR_PI_INV  # 2 f / D
+    s1 = kd * i1 * i1 * i1 * (r1x * r0x + r1y * r0y + r1z * r0z)
+    s2 = kd * i2 * i2 * i2 * (r2x * r0x + r2y * r0y + r2z * r0z)
+    a1x = kd * i1 * r0x - s1 * r1x - fd2 * (r2y * cz - r2z * cy)
+    a1y = kd * i1 * r0y - s1 * r1y - fd2 * (r2z * cx - r2x * cz)
+    a1z = kd * i1 * r0z - s1 * r1z - fd2 * (r2x * cy - r2y * cx)
+    a2x = -kd * i2 * r0x + s2 * r2x - fd2 * (cy * r1z - cz * r1y)
+    a2y = -kd * i2 * r0y + s2 * r2y - fd2 * (cz * r1x - cx * r1z)
+    a2z = -kd * i2 * r0z + s2 * r2z - fd2 * (cx * r1y - cy * r1x)
+    t1x, t1y, t1z = dpx - dax, dpy - day, dpz - daz
+    t2x, t2y, t2z = t1x - d0x, t1y - d0y, t1z - d0z
+    df = (a1x * t1x + a1y * t1y + a1z * t1z + a2x * t2x + a2y * t2y + a2z * t2z
+          + kd * (ux * d0x + uy * d0y + uz * d0z)
+          - f * kd / FOUR_PI_INV * dl2 - 0.5 * (s1 - s2) * de2)
+    dcx = t1y * r2z - t1z * r2y + r1y * t2z - r1z * t2y
+    dcy = t1z * r2x - t1x * r2z + r1z * t2x - r1x * t2z
+    dcz = t1x * r2y - t1y * r2x + r1x * t2y - r1y * t2x
+    out = (f, cx, cy, cz)
+    shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in out))
+    return (tuple(jnp.broadcast_to(x, shape) for x in out),
+            tuple(jnp.broadcast_to(x, shape) for x in (df, dcx, dcy, dcz)))
 
 
 def segment_table(a, b, rc2):

@@ -1,23 +1,16 @@
 """The MDO rotor example on a small mesh: the all-at-once problem lowers the design
 objective at the required thrust, the recorder holds the history, the N2 picture is drawn."""
 
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import openmdao.api as om
 import pytest
 
-EX = Path(__file__).resolve().parents[2] / "examples" / "mdo_rotor.py"
+from ..conftest import load_example
 
 
 def example():
-    spec = importlib.util.spec_from_file_location("mdo_rotor_example", EX)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["mdo_rotor_example"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_example("mdo_rotor")
 
 
 @pytest.mark.slow

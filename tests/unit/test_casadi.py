@@ -1,10 +1,7 @@
 """casadi adapter: values and derivatives of the Function equal the core's; it works inside
 casadi.Opti with IPOPT."""
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import casadi as ca
 import jax
@@ -17,15 +14,11 @@ from fduvlm.casadi import coefficient_function, jax_callback
 from fduvlm.core.uvlm import solve_case
 from fduvlm.errors import FduvlmInputError
 
-EX = Path(__file__).resolve().parents[2] / "examples" / "casadi_pitch_for_thrust.py"
+from ..conftest import load_example
 
 
 def example():
-    spec = importlib.util.spec_from_file_location("casadi_example", EX)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["casadi_example"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_example("casadi_pitch_for_thrust")
 
 
 def test_jax_callback_derivatives():

@@ -43,6 +43,12 @@ def _components_plain(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
     end terms, ``r1 / sqrt(|r1|^2 + e2)`` (eq. 3.1a). Components are kept apart (structure of
     arrays): XLA vectorises this form several times better than an ``[..., 3]`` layout.
     """
+    return _pair(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2)[0]
+
+
+def _pair(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
+    """``((f, cx, cy, cz), intermediates)`` of eq. 3.1: the one place the kernel is written;
+    the intermediates ``r1, r2, i1, i2, u, k/D`` serve the tangent (eq. 3.5)."""
     r1x, r1y, r1z = px - ax, py - ay, pz - az
     r2x, r2y, r2z = r1x - r0x, r1y - r0y, r1z - r0z
     cx = r1y * r2z - r1z * r2y
@@ -50,9 +56,10 @@ def _components_plain(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
     cz = r1x * r2y - r1y * r2x
     i1 = jax.lax.rsqrt(r1x * r1x + r1y * r1y + r1z * r1z + e2)
     i2 = jax.lax.rsqrt(r2x * r2x + r2y * r2y + r2z * r2z + e2)
-    proj = r0x * (r1x * i1 - r2x * i2) + r0y * (r1y * i1 - r2y * i2) + r0z * (r1z * i1 - r2z * i2)
-    f = FOUR_PI_INV * proj / (cx * cx + cy * cy + cz * cz + l2)
-    return f, cx, cy, cz
+    ux, uy, uz = r1x * i1 - r2x * i2, r1y * i1 - r2y * i2, r1z * i1 - r2z * i2
+    kd = FOUR_PI_INV / (cx * cx + cy * cy + cz * cz + l2)
+    f = kd * (r0x * ux + r0y * uy + r0z * uz)
+    return (f, cx, cy, cz), ((r1x, r1y, r1z), (r2x, r2y, r2z), i1, i2, (ux, uy, uz), kd)
 
 
 
@@ -76,16 +83,9 @@ def _components_jvp(primals, tangents):
     with ``dr1 = dp - da``, ``dr2 = dr1 - dr0``."""
     px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2 = primals
     dpx, dpy, dpz, dax, day, daz, d0x, d0y, d0z, dl2, de2 = tangents
-    r1x, r1y, r1z = px - ax, py - ay, pz - az
-    r2x, r2y, r2z = r1x - r0x, r1y - r0y, r1z - r0z
-    cx = r1y * r2z - r1z * r2y
-    cy = r1z * r2x - r1x * r2z
-    cz = r1x * r2y - r1y * r2x
-    i1 = jax.lax.rsqrt(r1x * r1x + r1y * r1y + r1z * r1z + e2)
-    i2 = jax.lax.rsqrt(r2x * r2x + r2y * r2y + r2z * r2z + e2)
-    ux, uy, uz = r1x * i1 - r2x * i2, r1y * i1 - r2y * i2, r1z * i1 - r2z * i2
-    kd = FOUR_PI_INV / (cx * cx + cy * cy + cz * cz + l2)
-    f = kd * (r0x * ux + r0y * uy + r0z * uz)
+    out, (r1, r2, i1, i2, u, kd) = _pair(*primals)
+    f, cx, cy, cz = out
+    (r1x, r1y, r1z), (r2x, r2y, r2z), (ux, uy, uz) = r1, r2, u
     fd2 = 2.0 * f * kd / FOUR_PI_INV  # 2 f / D
     s1 = kd * i1 * i1 * i1 * (r1x * r0x + r1y * r0y + r1z * r0z)
     s2 = kd * i2 * i2 * i2 * (r2x * r0x + r2y * r0y + r2z * r0z)
@@ -103,7 +103,6 @@ def _components_jvp(primals, tangents):
     dcx = t1y * r2z - t1z * r2y + r1y * t2z - r1z * t2y
     dcy = t1z * r2x - t1x * r2z + r1z * t2x - r1x * t2z
     dcz = t1x * r2y - t1y * r2x + r1x * t2y - r1y * t2x
-    out = (f, cx, cy, cz)
     shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in out))
     return (tuple(jnp.broadcast_to(x, shape) for x in out),
             tuple(jnp.broadcast_to(x, shape) for x in (df, dcx, dcy, dcz)))

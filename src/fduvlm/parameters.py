@@ -51,6 +51,20 @@ def omega(name="omega"):
     return Parameter(name, "omega", "rad/s")
 
 
+def span(name="span"):
+    """Span of wing surfaces (``Wing.span``)."""
+    return Parameter(name, "surfaces[*].geometry.span", "m")
+
+
+def amplitude(name="amplitude"):
+    """Amplitude of a ``Plunge`` motion on every surface."""
+    return Parameter(name, "surfaces[*].motion.amplitude", "m")
+
+
+def density(name="rho"):
+    return Parameter(name, "flow.density", "kg/m**3")
+
+
 def _parts(path):
     out = []
     for p in path.split("."):

@@ -72,14 +72,14 @@ def test_totals_equal_jax_gradient(rotor_prob, om_case):
 
 
 def test_wing_parameters_with_units(om_wing):
-    params = (P.Parameter("amplitude", "surfaces[*].motion.amplitude", "m"),
-              P.Parameter("rho", "flow.density", "kg/m**3"),
-              P.Parameter("v_inf", "flow.velocity", "m/s", (3,)))
+    params = (P.amplitude(), P.density(), P.Parameter("v_inf", "flow.velocity", "m/s", (3,)),
+              P.span())
     prob = problem(om_wing, params)
     assert "wake_residual" not in [s.name for s in prob.model.uvlm.system_iter()]
     sol = solve_case(om_wing)
     np.testing.assert_allclose(prob["CL"], sol.coefficients["CL"], rtol=1e-10, atol=1e-10)
-    data = prob.check_totals(of=["CD_mean", "CL", "force"], wrt=["amplitude", "rho", "v_inf"],
+    data = prob.check_totals(of=["CD_mean", "CL", "force"],
+                             wrt=["amplitude", "rho", "v_inf", "span"],
                              method="fd", form="central", step=1e-6, out_stream=None)
     assert_check_totals(data, atol=1e-7, rtol=1e-5)
     # units: the amplitude in cm moves the wing by the same metres

@@ -4,7 +4,6 @@ with units) and the sizes of a case. Thin: no physics here."""
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 
 from .. import parameters as _params
 from ..core import harmonic
@@ -129,7 +128,3 @@ def split(args, n_params):
     if n_params == 0:
         return tuple(args), ()
     return tuple(args[:-n_params]), tuple(args[-n_params:])
-
-
-def as_array(x):
-    return jnp.asarray(x)

@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import openmdao.api as om
 
+from ..core.aic import case_topology
 from ..core.solve import (
     apply_operator,
     factor,
@@ -40,8 +41,6 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
 
     @property
     def te(self):
-        from ..core.aic import case_topology
-
         return case_topology(self.case).te
 
     def compute_primal(self, A, C, b, gamma):

@@ -309,17 +309,19 @@ def _force_free(w, rotor_ref, surfaces):
     """The force-free wake settings of ``[wake]`` (theory sec. 13; defaults: the tensor
     product of 8 x 4 control points, all families of the frame, clustered knots,
     Gauss-Newton)."""
-    from ..core.wake import FAMILIES, WakeShape
+    from ..core.wake import FAMILIES, WakeShape, family_names
     from ..forcefree import METHODS
 
     frame = w.get("frame", "cylindrical" if rotor_ref is not None else "cartesian")
     check_choice("wake.frame", frame, FAMILIES)
+    harmonics = _int(w, "harmonics", "wake", 0, 0)
+    names = family_names(frame, harmonics)
     fams = w.get("families", list(FAMILIES[frame]))
     if not isinstance(fams, list) or not fams:
         raise FduvlmInputError("wake.families", fams,
-                               "must be a non-empty list of " + ", ".join(FAMILIES[frame]))
+                               "must be a non-empty list of " + ", ".join(names))
     for fam in fams:
-        check_choice("wake.families", fam, FAMILIES[frame])
+        check_choice("wake.families", fam, names)
     knots = w.get("knots", "clustered")
     check_choice("wake.knots", knots, ("uniform", "clustered"))
     clustering = _num(w, "knot_clustering", "wake", 1.0 if knots == "clustered" else 0.0)
@@ -337,7 +339,7 @@ def _force_free(w, rotor_ref, surfaces):
         raise FduvlmInputError("wake.regularization", reg,
                                "must be a number or a table {family = weight}")
     for k, v in reg.items():
-        check_choice("wake.regularization", k, FAMILIES[frame])
+        check_choice("wake.regularization", k, names)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
             raise FduvlmInputError(f"wake.regularization.{k}", v, "must be a number >= 0")
     optimizer = w.get("optimizer", "least-squares")
@@ -345,6 +347,6 @@ def _force_free(w, rotor_ref, surfaces):
     shape = WakeShape.prescribed(
         frame, tuple(fams), _int(w, "control_points", "wake", 8, 2),
         _int(w, "control_points_span", "wake", 4, 1), _int(w, "degree", "wake", 3, 0),
-        clustering, origin, axis)
+        clustering, origin, axis, harmonics)
     return {"wake_shape": shape, "regularization": {k: float(v) for k, v in reg.items()},
             "optimizer": optimizer, "max_iterations": _int(w, "max_iterations", "wake", 30, 1)}

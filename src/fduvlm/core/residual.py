@@ -20,6 +20,7 @@ import jax.numpy as jnp
 from . import harmonic
 from .aic import case_topology, lattice_velocity, wake_nodes_and_velocity
 from .loads import reference_speed
+from .wake import reference_value
 
 
 def wake_residual(case, sol):
@@ -63,7 +64,7 @@ def residual_terms(case, r, reg=None):
     if case.wake_shape is not None and reg:
         for n, P in case.wake_shape.control.items():
             if reg.get(n, 0.0) > 0:
-                p0 = 1.0 if n.startswith("D") else 0.0
+                p0 = reference_value(n)
                 parts.append(jnp.sqrt(reg[n]) * (P - p0).reshape(-1))
     return jnp.concatenate(parts)
 

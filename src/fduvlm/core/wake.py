@@ -37,7 +37,20 @@ FAMILIES = {"cartesian": ("Dx", "Dy", "Dz", "cx", "cy", "cz"),
             "cylindrical": ("Dr", "ca", "cpsi")}
 
 
-@pytree(meta=("frame", "free", "ncp", "ncp_span", "degree", "cluster"))
+def family_names(frame, harmonics=0):
+    """The families of a frame and, for ``harmonics`` K > 0, their time-harmonic parts
+    ``<base>_c<k>``, ``<base>_s<k>`` (k = 1..K; theory eq. 13.8)."""
+    base = FAMILIES[frame]
+    extra = tuple(f"{b}_{cs}{k}" for k in range(1, harmonics + 1) for b in base for cs in "cs")
+    return base + extra
+
+
+def reference_value(name):
+    """Control-point value of the prescribed wake: 1 for a D family, 0 otherwise."""
+    return 1.0 if name.startswith("D") and "_" not in name else 0.0
+
+
+@pytree(meta=("frame", "free", "ncp", "ncp_span", "degree", "cluster", "harmonics"))
 @dataclass(frozen=True)
 class WakeShape:
     """B-spline amplitude (D) and correction (c) families of wake age eta and span xi.
@@ -48,6 +61,10 @@ class WakeShape:
     ``origin`` (hub) and ``axis`` (eq. 13.4): radial scale ``Dr``, axial drift ``ca`` (m per
     row) and swirl ``cpsi`` (rad per row). ``free`` names the families an optimiser may change;
     the first eta-row of a D family is held at 1 so that the wake stays attached.
+    ``harmonics`` K > 0 adds time-harmonic parts to every family (eq. 13.8):
+    ``F(eta, xi, t) = F_0 + sum_k F_ck cos(k w t) + F_sk sin(k w t)``, named ``<F>_c<k>`` and
+    ``<F>_s<k>``: the paper's families do not depend on t, so they cannot follow a wake
+    deformation that lags the trailing-edge motion in phase.
     """
 
     control: dict = field(default_factory=dict)
@@ -59,23 +76,41 @@ class WakeShape:
     ncp_span: int = 1
     degree: int = 3
     cluster: float = 1.0
+    harmonics: int = 0
 
     @classmethod
     def prescribed(cls, frame="cartesian", free=None, ncp=8, ncp_span=1, degree=3,
-                   cluster=1.0, origin=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0)):
-        """D = 1, c = 0: the prescribed wake, as a starting point."""
+                   cluster=1.0, origin=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), harmonics=0):
+        """D = 1, c = 0 (and every harmonic part 0): the prescribed wake, as a start."""
         check_choice("wake.frame", frame, FAMILIES)
         ncp = check_int("wake.control_points", ncp, 2)
         ncp_span = check_int("wake.control_points_span", ncp_span, 1)
-        free = tuple(FAMILIES[frame] if free is None else free)
+        harmonics = check_int("wake.harmonics", harmonics, 0)
+        names = family_names(frame, harmonics)
+        free = tuple(names if free is None else free)
         for n in free:
-            check_choice("wake.families", n, FAMILIES[frame])
+            check_choice("wake.families", n, names)
         check_vector3("wake.origin", origin)
         check_vector3("wake.axis", axis, nonzero=True)
-        ctrl = {n: jnp.full((ncp, ncp_span), 1.0 if n.startswith("D") else 0.0)
-                for n in FAMILIES[frame]}
+        ctrl = {n: jnp.full((ncp, ncp_span), reference_value(n)) for n in names}
         return cls(ctrl, tuple(origin), tuple(axis), frame, free, ncp, ncp_span, degree,
-                   float(cluster))
+                   float(cluster), harmonics)
+
+    def families(self):
+        return family_names(self.frame, self.harmonics)
+
+    def at_time(self, fam, t, omega):
+        """Base families at time ``t`` from their harmonic parts (eq. 13.8)."""
+        if self.harmonics == 0:
+            return fam
+        out = {}
+        for b in FAMILIES[self.frame]:
+            v = fam[b]
+            for k in range(1, self.harmonics + 1):
+                v = (v + fam[f"{b}_c{k}"] * jnp.cos(k * omega * t)
+                     + fam[f"{b}_s{k}"] * jnp.sin(k * omega * t))
+            out[b] = v
+        return out
 
     # design vector ---------------------------------------------------------------------
     def _free_slices(self, name):
@@ -135,6 +170,7 @@ def shaped_wake(surface, shape: WakeShape, times, dt, nw: int, omega, v_inf):
     def nodes(ec, t):
         f = jax.vmap(lambda e: trailing_edge(surface, t - e * dt, omega))(ec)  # [nw+1, ns+1, 3]
         fam = {n: val + der * (ec - eta)[:, None] for n, (val, der) in vals.items()}
+        fam = shape.at_time(fam, t, omega)
         ecb = jnp.broadcast_to(ec[:, None], (nw + 1, ns + 1))
         return o + shape.transform(f - o, fam, ecb) + (ec * dt)[:, None, None] * v
 
@@ -149,7 +185,7 @@ def check_shape_for(shape, surfaces):
         return
     if not isinstance(shape, WakeShape):
         raise FduvlmInputError("wake_shape", shape, "must be a fduvlm WakeShape or None")
-    for n in FAMILIES[shape.frame]:
+    for n in shape.families():
         if n not in shape.control or tuple(shape.control[n].shape) != (shape.ncp, shape.ncp_span):
             raise FduvlmInputError(f"wake_shape.control[{n!r}]", shape.control.get(n),
                                    f"must be an array [{shape.ncp}, {shape.ncp_span}]")

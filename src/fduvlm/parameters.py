@@ -112,11 +112,22 @@ def _set(obj, parts, value):
 
 def value_of(case, param: Parameter):
     """The current value of ``param`` in ``case`` (numpy, shape ``param.shape``)."""
-    v = _get(case, _parts(param.path))
+    parts = _parts(param.path)
+    v = _get(case, parts)
     if v is None:
         raise FduvlmInputError(f"parameter {param.name!r}", param.path,
                                "a path to a float leaf of the case (this one is None)")
-    a = np.asarray(v, dtype=float)
+    owner = _get(case, parts[:-1])
+    if parts[-1][0] in getattr(type(owner), "_static_fields", ()) or isinstance(v, bool | str):
+        raise FduvlmInputError(f"parameter {param.name!r}", param.path,
+                               "a path to a float leaf of the case (sizes, counts and options "
+                               f"are static; this one holds {v!r})")
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise FduvlmInputError(f"parameter {param.name!r}", param.path,
+                               f"a path to a float leaf of the case, not a {type(v).__name__}"
+                               ) from None
     if a.shape != tuple(param.shape):
         raise FduvlmInputError(f"parameter {param.name!r}.shape", param.shape,
                                f"the leaf's shape {a.shape}")

@@ -1,6 +1,8 @@
 """OpenMDAO components: each one's partials and the group's reverse-mode totals against
 finite differences, and exact equivalence with the core solve."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -100,5 +102,12 @@ def test_bad_parameter_path(om_wing):
         problem(om_wing, (P.Parameter("x", "surfaces[3].geometry.span", "m"),))
     with pytest.raises(FduvlmInputError, match="shape"):
         problem(om_wing, (P.Parameter("v", "flow.velocity", "m/s"),))
+    with pytest.raises(FduvlmInputError, match="static"):
+        problem(om_wing, (P.Parameter("n", "surfaces[0].geometry.ns"),))
+    with pytest.raises(FduvlmInputError, match="not a Wing"):
+        problem(om_wing, (P.Parameter("g", "surfaces[0].geometry"),))
+    # an int given where a float belongs (density = 1) is still a parameter
+    c_int = om_wing.replace(flow=dataclasses.replace(om_wing.flow, density=1))
+    assert P.value_of(c_int, P.density()) == 1.0
     with pytest.raises(FduvlmInputError, match="distinct"):
         problem(om_wing, (P.pitch("a"), P.twist("a")))

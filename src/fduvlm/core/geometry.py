@@ -39,6 +39,7 @@ def pytree(meta=()):
             data_fields=[n for n in names if n not in meta],
             meta_fields=[n for n in names if n in meta],
         )
+        cls._static_fields = tuple(meta)
         return cls
 
     return wrap

@@ -18,6 +18,11 @@ def sizes(case):
     return dict(M=case.n_instances, P=top.n_rings, Nn=nn, Nw=nwn, nte=top.nte, nw=top.nw)
 
 
+def shaped(case):
+    """Whether the case's wake has free control points (then ``wake_cp`` is an input)."""
+    return case.wake_shape is not None and case.wake_shape.n_free() > 0
+
+
 class CaseStage:
     """Mixin of the fduvlm components. Options: ``case`` (a :class:`fduvlm.Case`, fixed
     after setup) and ``parameters`` (a tuple of :class:`fduvlm.parameters.Parameter`, each
@@ -63,13 +68,15 @@ class CaseStage:
             self._fduvlm_rev = False
         return fns
 
-    def _evaluate(self, key, x):
-        """Primal outputs of ``x``; keeps the linearisation once reverse mode is in use."""
+    def _evaluate(self, inputs):
+        """Primal outputs of ``inputs``; keeps the linearisation (keyed by the inputs' hash)
+        once reverse mode is in use."""
         fns = self._jax_fns()
+        x = tuple(inputs.values())
         if not self._fduvlm_rev:
             return fns["primal"](*x)
         out, lin = fns["primal_lin"](*x)
-        self._fduvlm_lin = (key, lin)
+        self._fduvlm_lin = (inputs.get_hash(), lin)
         return out
 
     def _products(self, key, x, mode, tangents=None, cotangents=None):
@@ -100,9 +107,13 @@ class CaseStage:
                            shape=p.shape or (1,), units=p.units,
                            desc=f"design parameter: {p.path}")
 
-    def case_with(self, values):
-        """The case with the parameter inputs ``values`` set (traced)."""
-        return _params.apply(self.case, tuple(self.options["parameters"]), values)
+    def case_with(self, values, wake_cp=None):
+        """The case with the parameter inputs ``values`` (and the free wake control points
+        ``wake_cp``, if given) set (traced)."""
+        case = _params.apply(self.case, tuple(self.options["parameters"]), values)
+        if wake_cp is not None:
+            case = case.replace(wake_shape=case.wake_shape.with_free_vector(wake_cp))
+        return case
 
     def times(self, case):
         return harmonic.instance_times(case.harmonics, case.omega)
@@ -112,7 +123,7 @@ class ExplicitStage(CaseStage):
     """Explicit fduvlm stage: jitted compute and matrix-free products."""
 
     def compute(self, inputs, outputs, discrete_inputs=None, discrete_outputs=None):
-        outputs.set_vals(self._evaluate(inputs.get_hash(), tuple(inputs.values())))
+        outputs.set_vals(self._evaluate(inputs))
 
     def _compute_jacvec_product(self, inputs, d_inputs, d_outputs, mode, discrete_inputs=None):
         x = tuple(inputs.values())

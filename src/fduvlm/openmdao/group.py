@@ -6,6 +6,7 @@ import numpy as np
 import openmdao.api as om
 
 from .. import parameters as _params
+from ._base import shaped
 from .bound_mesh import BoundMeshComp
 from .circulation import CirculationComp
 from .influence import InfluenceComp
@@ -39,7 +40,7 @@ class UVLMGroup(om.Group):
         kw = dict(case=case, parameters=params)
         ff = self.options["force_free"]
         if ff is None:
-            ff = case.wake_shape is not None and case.wake_shape.n_free() > 0
+            ff = shaped(case)
         stages = [("bound_mesh", BoundMeshComp, {}), ("wake_geometry", WakeGeometryComp, {}),
                   ("influence", InfluenceComp, {}), ("circulation", CirculationComp, {}),
                   ("loads", LoadsComp, {})]
@@ -51,6 +52,6 @@ class UVLMGroup(om.Group):
         for p, v0 in zip(params, _params.check(case, params), strict=True):
             self.set_input_defaults(p.name, val=np.asarray(v0).reshape(p.shape or (1,)),
                                     units=p.units)
-        if case.wake_shape is not None and case.wake_shape.n_free() > 0:
+        if shaped(case):
             self.set_input_defaults("wake_cp", val=np.asarray(case.wake_shape.free_vector()))
         self.linear_solver = om.LinearRunOnce()

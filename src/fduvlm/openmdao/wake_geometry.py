@@ -5,7 +5,7 @@ from __future__ import annotations
 import openmdao.api as om
 
 from ..core.aic import wake_nodes_and_velocity
-from ._base import ExplicitStage, sizes
+from ._base import ExplicitStage, shaped, sizes
 
 
 class WakeGeometryComp(ExplicitStage, om.JaxExplicitComponent):
@@ -20,18 +20,16 @@ class WakeGeometryComp(ExplicitStage, om.JaxExplicitComponent):
 
     def setup(self):
         n = sizes(self.case)
-        shape = self.case.wake_shape
-        self._shaped = shape is not None and shape.n_free() > 0
+        self._shaped = shaped(self.case)
         if self._shaped:
-            self.add_input("wake_cp", val=shape.free_vector(), desc="free wake control points")
+            self.add_input("wake_cp", val=self.case.wake_shape.free_vector(),
+                           desc="free wake control points")
         self.add_parameter_inputs()
         self.add_output("wake_nodes", shape=(n["M"], n["Nw"], 3), units="m")
         self.add_output("wake_velocity", shape=(n["M"], n["Nw"], 3), units="m/s")
 
     def compute_primal(self, *args):
         cp, params = (args[0], args[1:]) if self._shaped else (None, args)
-        case = self.case_with(params)
-        if self._shaped:
-            case = case.replace(wake_shape=case.wake_shape.with_free_vector(cp))
+        case = self.case_with(params, cp)
         X, U = wake_nodes_and_velocity(case, self.times(case))
         return X, U

@@ -8,7 +8,7 @@ import openmdao.api as om
 from ..core.aic import case_topology, shed_weights
 from ..core.residual import residual_at, residual_terms, row_weights
 from ..core.uvlm import shed_circulation
-from ._base import ExplicitStage, sizes, split
+from ._base import ExplicitStage, shaped, sizes, split
 
 
 class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
@@ -30,14 +30,13 @@ class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
     def setup(self):
         n = sizes(self.case)
         M, P, Nn, Nw = n["M"], n["P"], n["Nn"], n["Nw"]
-        shape = self.case.wake_shape
-        self._shaped = shape is not None and shape.n_free() > 0
+        self._shaped = shaped(self.case)
         self.add_input("gamma", shape=(M, P), units="m**2/s")
         self.add_input("bound_nodes", shape=(M, Nn, 3), units="m")
         self.add_input("wake_nodes", shape=(M, Nw, 3), units="m")
         self.add_input("wake_velocity", shape=(M, Nw, 3), units="m/s")
         if self._shaped:
-            self.add_input("wake_cp", val=shape.free_vector())
+            self.add_input("wake_cp", val=self.case.wake_shape.free_vector())
         self.add_parameter_inputs()
         self.add_output("wake_residual", shape=(M, Nw, 3), units="m/s")
         self.add_output("wake_objective", shape=(1,))
@@ -45,9 +44,7 @@ class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
     def compute_primal(self, *args):
         stage, params = split(args, self.n_params)
         G, nodes, X, U = stage[:4]
-        case = self.case_with(params)
-        if self._shaped:
-            case = case.replace(wake_shape=case.wake_shape.with_free_vector(stage[4]))
+        case = self.case_with(params, stage[4] if self._shaped else None)
         te = case_topology(case).te
         Gw = shed_circulation(shed_weights(case, self.times(case)), G, te)
         r = residual_at(case, X, U, nodes, G, Gw.reshape(G.shape[0], -1))

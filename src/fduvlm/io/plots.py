@@ -16,6 +16,16 @@ def _plt():
     return plt
 
 
+def _save(fig, path, dpi=120):
+    """Lay out, write and close ``fig``; returns the path."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_coefficients(results, path, names=None):
     """Each coefficient's Fourier series over one period, with the instance values."""
     plt = _plt()
@@ -33,10 +43,7 @@ def plot_coefficients(results, path, names=None):
     axes[0].legend(fontsize=8, loc="best")
     axes[0].set_title(f"{results.name} (N = {results.harmonics})", fontsize=10)
     axes[-1].set_xlabel("t / T")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 def plot_circulation(results, path):
@@ -61,10 +68,7 @@ def plot_circulation(results, path):
     ax.grid(alpha=0.3)
     if len(results.time) <= 9:
         ax.legend(fontsize=7, ncol=3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 def plot_wakes(named, path, instance=0, title=""):
@@ -85,10 +89,7 @@ def plot_wakes(named, path, instance=0, title=""):
         ax.set_zlabel("z")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, 110)
 
 
 def plot_series(series, path, ylabel, xlabel, title=""):
@@ -103,7 +104,4 @@ def plot_series(series, path, ylabel, xlabel, title=""):
     ax.legend(fontsize=8)
     if title:
         ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)

@@ -5,7 +5,6 @@ the variables each passes to another above or below it. The interactive N2 is
 from __future__ import annotations
 
 from collections import defaultdict
-from pathlib import Path
 
 
 def connections(prob):
@@ -30,7 +29,7 @@ def connections(prob):
 
 def n2_picture(prob, path, title="fduvlm UVLMGroup"):
     """Write the N2 picture of ``prob`` (after ``setup``/``final_setup``) to ``path``."""
-    from ..io.plots import _plt
+    from ..io.plots import _plt, _save
 
     plt = _plt()
     order, conns = connections(prob)
@@ -53,7 +52,4 @@ def n2_picture(prob, path, title="fduvlm UVLMGroup"):
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_title(title + "  (row: source, column: target)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path, 130)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import jax.numpy as jnp
 import openmdao.api as om
 
+from ..core import harmonic
 from ..core.aic import case_topology, shed_weights
 from ..core.uvlm import loads
 from ._base import ExplicitStage, sizes, split
@@ -25,7 +25,7 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
     ``wake_nodes`` [M, Nw, 3] m, design parameters.
     Outputs: ``force`` [M, 3] N, ``moment`` [M, 3] N*m (about ``reference.point``), and for
     each of CL, CD, CY, Cm (and CT, CQ, CP for a rotor) ``<name>`` [M] at the instances and
-    ``<name>_mean`` [1], the period mean (the 0th Fourier coefficient = the instance mean).
+    ``<name>_mean`` [1], the period mean (the 0th Fourier coefficient, as in the core).
     """
 
     def setup(self):
@@ -55,4 +55,4 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
         _, force, moment, coef = loads(case, top, geo, dict(nodes=nodes_dot), wake, W, G)
         names = coefficient_names(case)
         return (force, moment, *(coef[k] for k in names),
-                *(jnp.mean(coef[k]).reshape(1) for k in names))
+                *(harmonic.to_fourier(coef[k], case.harmonics)[:1] for k in names))

@@ -49,7 +49,8 @@ def test_cylindrical_families(ncp_span):
 
 def test_time_harmonic_families():
     """Time-harmonic parts (theory eq. 13.8): zero parts give the paper's wake exactly, a
-    sine part moves the wake as F_s1 sin(w t), and the gradient matches finite differences."""
+    sine part moves the wake as F_s1 sin(w tau) in the shed phase tau = t - eta dt, and the
+    gradient matches finite differences."""
     case = plunging_wing_case(span=3.0, chord=1.0, amplitude=0.15, k=0.5, nc=1, ns=3,
                               harmonics=1, rows=8, dt=2 * math.pi / 8, alpha=0.05)
     base = WakeShape.prescribed("cartesian", ("Dz", "cz"), ncp=4)
@@ -59,15 +60,16 @@ def test_time_harmonic_families():
     s0 = f.solve_case(case.replace(wake_shape=base))
     s1 = f.solve_case(case.replace(wake_shape=harm))
     np.testing.assert_allclose(s1.wake_nodes, s0.wake_nodes, rtol=0, atol=1e-14)
-    # cz_s1 = a constant: the wake is offset by a * eta * sin(w t) in z
+    # cz_s1 = a constant: the wake is offset by a * eta * sin(w (t - eta dt)) in z
     a = 0.01
     moved = dataclasses.replace(harm, control={**harm.control, "cz_s1": jnp.full((4, 1), a)})
     s2 = f.solve_case(case.replace(wake_shape=moved))
     eta = np.arange(case.wake_rows + 1)
     t = np.asarray(s2.time)
     dz = np.asarray(s2.wake_nodes - s1.wake_nodes)[..., 2].reshape(t.size, eta.size, -1)
-    np.testing.assert_allclose(dz, a * eta[None, :, None] * np.sin(case.omega * t)[:, None,
-                               None] * np.ones_like(dz), atol=1e-12)
+    tau = t[:, None] - eta[None, :] * case.dt
+    np.testing.assert_allclose(dz, a * eta[None, :, None] * np.sin(case.omega * tau)[..., None]
+                               * np.ones_like(dz), atol=1e-12)
     _check(case, harm, 7)
     with pytest.raises(Exception, match="wake.families"):
         WakeShape.prescribed("cartesian", ("cz_s2",), harmonics=1)

@@ -16,7 +16,7 @@ from fduvlm.core.biot_savart import segment_kernel
 from fduvlm.core.residual import objective, wake_residual
 from fduvlm.core.wake import WakeShape
 from fduvlm.forcefree import optimize_wake
-from fduvlm.reference import march
+from fduvlm.reference import march_results
 
 
 def test_zero_circulation_prescribed_wake_is_exact_minimiser():
@@ -83,20 +83,38 @@ def test_tensor_product_optimisation_on_rotor_reduces_objective_and_contracts():
 
 @pytest.mark.slow
 def test_plunging_force_free_wake_lies_closer_to_free_wake_marching():
+    """M = T/dt, so the prescribed frequency and marching answers are the same problem
+    (equal to round-off); the free-wake march then measures the wake's effect alone, and the
+    force-free wake (shed-phase parts, theory eq. 13.8) must move the coefficients and the
+    wake toward it."""
     case = plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5, nc=2, ns=6,
-                              harmonics=2, rows=36, dt=2 * math.pi / 12)
-    shape = WakeShape.prescribed("cartesian", ncp=6, ncp_span=3)
+                              harmonics=4, rows=27, dt=2 * math.pi / 9)
+    shape = WakeShape.prescribed("cartesian", ncp=8, ncp_span=4, harmonics=1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = optimize_wake(case, shape, method="least-squares", maxiter=25, progress=False)
-    assert res.objective_final < 0.6 * res.objective_initial
-    free = march(case, periods=12, wake="free", progress=False).wake_nodes[0]
-    pres = np.asarray(f.solve_case(case).wake_nodes[0])
-    ff = np.asarray(f.solve_case(res.case).wake_nodes[0])
-    near = slice(0, 30 * 7)  # the first 30 rows (the truncated end is not comparable)
-    d_pres = np.linalg.norm((pres - free)[near])
-    d_ff = np.linalg.norm((ff - free)[near])
-    assert d_ff < d_pres, (d_ff, d_pres)
+        res = optimize_wake(case, shape, method="lbfgs", maxiter=100, progress=False)
+    assert res.objective_final < 0.1 * res.objective_initial
+    pres, ff = f.solve(case), f.solve(res.case)
+    free, mr = march_results(case, periods=12, wake="free", progress=False)
+    pres_m, _ = march_results(case, periods=12, progress=False)
+
+    def cl1(r):
+        return np.asarray(r.fourier["CL"])[1:3]
+
+    np.testing.assert_allclose(cl1(pres_m), cl1(pres), atol=1e-12)
+    d_pres = np.linalg.norm(cl1(pres) - cl1(free))
+    d_ff = np.linalg.norm(cl1(ff) - cl1(free))
+    assert d_ff < 0.7 * d_pres, (d_ff, d_pres)
+    # the mean drag moves the same way as in the march
+    assert (ff.mean["CD"] - pres.mean["CD"]) * (free.mean["CD"] - pres.mean["CD"]) > 0
+    # and so does the wake (the first 22 rows: the truncated end is not comparable)
+    near = slice(0, 22 * 7)
+    X_free = mr.wake_nodes[0]
+    X_pres = np.asarray(f.solve_case(case).wake_nodes[0])
+    X_ff = np.asarray(f.solve_case(res.case).wake_nodes[0])
+    d_pres = np.linalg.norm((X_pres - X_free)[near])
+    d_ff = np.linalg.norm((X_ff - X_free)[near])
+    assert d_ff < 0.5 * d_pres, (d_ff, d_pres)
 
 
 def test_large_regularisation_returns_the_prescribed_wake():

@@ -10,7 +10,7 @@ import fduvlm as f
 from fduvlm.cases import plunging_wing_case, rotor_case, wing_reference
 from fduvlm.core import harmonic
 from fduvlm.core.loads import coefficients
-from fduvlm.reference import march
+from fduvlm.reference import march, march_results
 
 
 def _equal_to_frequency(case, periods):
@@ -25,6 +25,18 @@ def test_exact_equivalence_plunging_wing():
     case = plunging_wing_case(span=4.0, chord=1.0, amplitude=0.1, k=0.5, nc=3, ns=6,
                               harmonics=5, rows=30, dt=2 * math.pi / 11)
     assert _equal_to_frequency(case, 20) < 1e-8
+    # loads: with the spectral dG/dt of the periodic samples (12.2a) the marching loads are
+    # the frequency method's; the march's own backward difference (12.2) is not
+    s = jax.jit(f.solve_case)(case)
+    spec, _ = march_results(case, periods=20, progress=False)
+    back, _ = march_results(case, dgdt="backward", periods=20, progress=False)
+    for k in ("CL", "CD", "Cm"):
+        ref = np.asarray(s.coefficients[k])
+        np.testing.assert_allclose(spec.coefficients[k], ref, atol=1e-10 * np.abs(ref).max())
+    cl = np.asarray(s.coefficients["CL"])
+    assert np.abs(back.coefficients["CL"] - cl).max() > 0.01 * np.abs(cl).max()
+    with pytest.raises(Exception, match="solver.dgdt"):
+        march_results(case, dgdt="central", periods=1)
 
 
 @pytest.mark.slow

@@ -3,6 +3,7 @@ import subprocess
 import sys
 
 from fduvlm.cli import main
+from fduvlm.core.wake import family_names
 
 CASE = """
 name = "cli test wing"
@@ -94,7 +95,10 @@ def test_force_free_and_time_marching_case_files(tmp_path):
     assert w["objective_final"] <= w["objective_initial"]
     assert {"objective_initial", "objective_final", "iterations", "converged",
             "control_points"} <= set(w)
-    assert set(w["control_points"]) == {"Dx", "Dy", "Dz", "cx", "cy", "cz"}
+    # an unsteady wing: one shed-phase harmonic by default, its c parts free (theory 13.8)
+    assert set(w["control_points"]) == set(family_names("cartesian", 1))
+    assert set(w["free"]) == {"Dx", "Dy", "Dz", "cx", "cy", "cz", "cx_c1", "cx_s1", "cy_c1",
+                              "cy_s1", "cz_c1", "cz_s1"}
     tm = base.replace('[solver]\n', '[solver]\nmethod = "time-marching"\nperiods = 2\n')
     p = tmp_path / "tm.toml"
     p.write_text(tm)

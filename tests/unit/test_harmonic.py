@@ -36,3 +36,17 @@ def test_steady_has_one_instance():
     assert harmonic.n_instances(0) == 1
     np.testing.assert_allclose(harmonic.derivative_matrix(0, 1.0), [[0.0]])
     np.testing.assert_allclose(harmonic.interpolation_weights(jnp.array([3.0]), 0, 1.0), [[1.0]])
+
+
+@pytest.mark.parametrize("n", [5, 8, 13])
+def test_periodic_derivative_matrix(n):
+    """Odd n: the frequency method's own matrix; any n: exact below the Nyquist frequency."""
+    omega = 1.3
+    D = np.asarray(harmonic.periodic_derivative_matrix(n, omega))
+    if n % 2:
+        np.testing.assert_allclose(D, harmonic.derivative_matrix((n - 1) // 2, omega),
+                                   atol=1e-12)
+    t = np.arange(n) * 2 * np.pi / omega / n
+    for k in range(0, (n - 1) // 2 + 1):
+        x = np.cos(k * omega * t + 0.3)
+        np.testing.assert_allclose(D @ x, -k * omega * np.sin(k * omega * t + 0.3), atol=1e-12)

@@ -301,22 +301,25 @@ def parse_case(data: dict):
     meta = {"name": name, "method": method, "wake_model": model, "periods": periods,
             "ramp_periods": ramp, "keep_all": keep_all}
     if model == "force-free":
-        meta.update(_force_free(wake_t, rotor_ref, surfaces))
+        meta.update(_force_free(wake_t, rotor_ref, surfaces, harmonics > 0))
     return case, meta
 
 
-def _force_free(w, rotor_ref, surfaces):
+def _force_free(w, rotor_ref, surfaces, unsteady):
     """The force-free wake settings of ``[wake]`` (theory sec. 13; defaults: the tensor
-    product of 8 x 4 control points, all families of the frame, clustered knots,
-    Gauss-Newton)."""
-    from ..core.wake import FAMILIES, WakeShape, family_names
+    product of 8 x 4 control points, clustered knots, Gauss-Newton; for a Cartesian frame
+    in an unsteady case one shed-phase harmonic; the families of
+    :func:`~fduvlm.core.wake.default_free`)."""
+    from ..core.wake import FAMILIES, WakeShape, default_free, family_names
     from ..forcefree import METHODS
 
     frame = w.get("frame", "cylindrical" if rotor_ref is not None else "cartesian")
     check_choice("wake.frame", frame, FAMILIES)
-    harmonics = _int(w, "harmonics", "wake", 0, 0)
+    # a periodically moving wing sheds a wake that deforms a quarter period out of phase with
+    # its motion (theory 13.8); a rotor's cylindrical families already follow the blade
+    harmonics = _int(w, "harmonics", "wake", int(unsteady and frame == "cartesian"), 0)
     names = family_names(frame, harmonics)
-    fams = w.get("families", list(FAMILIES[frame]))
+    fams = w.get("families", list(default_free(frame, harmonics)))
     if not isinstance(fams, list) or not fams:
         raise FduvlmInputError("wake.families", fams,
                                "must be a non-empty list of " + ", ".join(names))

@@ -78,3 +78,16 @@ def interpolation_weights(t, N: int, omega):
 def derivative_matrix(N: int, omega):
     """Spectral differentiation matrix ``D[i, m]``: ``xdot(t_i) = sum_m D_im x(t_m)`` (eq. 2.4)."""
     return basis_dt(instance_times(N, omega), N, omega) @ jnp.asarray(analysis_matrix(N))
+
+
+def periodic_derivative_matrix(n: int, omega):
+    """``D[i, m]`` differentiating ``n`` equally spaced samples of one period (spacing T/n)
+    through their trigonometric interpolant (eq. 2.4 for any n; the Nyquist term of even n,
+    which a sampled signal cannot resolve, is dropped). For odd n it is
+    :func:`derivative_matrix` with ``N = (n - 1) / 2``."""
+    k = np.fft.fftfreq(n, d=1.0 / n)
+    if n % 2 == 0:
+        k[n // 2] = 0.0
+    F = np.fft.fft(np.eye(n), axis=0)
+    D = np.real(np.fft.ifft(1j * k[:, None] * F, axis=0))
+    return jnp.asarray(D) * omega

@@ -45,6 +45,15 @@ def family_names(frame, harmonics=0):
     return base + extra
 
 
+def default_free(frame, harmonics=0):
+    """The families free by default: every base family and the shed-phase parts of the
+    correction (c) families. The c parts add any first-harmonic displacement field
+    (``eta c(eta, xi, tau)``); the D parts would only rescale the trailing-edge history once
+    more at twice the frequency (theory 13.8)."""
+    return FAMILIES[frame] + tuple(n for n in family_names(frame, harmonics)
+                                   if "_" in n and n.startswith("c"))
+
+
 def reference_value(name):
     """Control-point value of the prescribed wake: 1 for a D family, 0 otherwise."""
     return 1.0 if name.startswith("D") and "_" not in name else 0.0
@@ -59,12 +68,14 @@ class WakeShape:
     (``ncp_span = 1``: the paper's 1-D form in eta; > 1: tensor product in (eta, xi)).
     Cartesian (eq. 13.3): ``X = o + D o (f - o) + v_inf eta dt + c eta``; cylindrical about
     ``origin`` (hub) and ``axis`` (eq. 13.4): radial scale ``Dr``, axial drift ``ca`` (m per
-    row) and swirl ``cpsi`` (rad per row). ``free`` names the families an optimiser may change;
-    the first eta-row of a D family is held at 1 so that the wake stays attached.
-    ``harmonics`` K > 0 adds time-harmonic parts to every family (eq. 13.8):
-    ``F(eta, xi, t) = F_0 + sum_k F_ck cos(k w t) + F_sk sin(k w t)``, named ``<F>_c<k>`` and
-    ``<F>_s<k>``: the paper's families do not depend on t, so they cannot follow a wake
-    deformation that lags the trailing-edge motion in phase.
+    row) and swirl ``cpsi`` (rad per row). ``free`` names the families an optimiser may change
+    (default :func:`default_free`); the first eta-row of a D family is held at 1 so that the
+    wake stays attached.
+    ``harmonics`` K > 0 adds harmonic parts in the shed phase ``tau = t - eta dt`` to every
+    family (eq. 13.8): ``F = F_0 + sum_k F_ck cos(k w tau) + F_sk sin(k w tau)``, named
+    ``<F>_c<k>`` and ``<F>_s<k>``: the paper's families scale the trailing-edge history, so
+    they cannot follow a wake deformation a quarter period out of phase with it (on a plunging
+    wing two thirds of the prescribed-wake residual).
     """
 
     control: dict = field(default_factory=dict)
@@ -87,7 +98,7 @@ class WakeShape:
         ncp_span = check_int("wake.control_points_span", ncp_span, 1)
         harmonics = check_int("wake.harmonics", harmonics, 0)
         names = family_names(frame, harmonics)
-        free = tuple(names if free is None else free)
+        free = tuple(default_free(frame, harmonics) if free is None else free)
         for n in free:
             check_choice("wake.families", n, names)
         check_vector3("wake.origin", origin)
@@ -99,16 +110,16 @@ class WakeShape:
     def families(self):
         return family_names(self.frame, self.harmonics)
 
-    def at_time(self, fam, t, omega):
-        """Base families at time ``t`` from their harmonic parts (eq. 13.8)."""
+    def at_time(self, fam, tau, omega):
+        """Base families at shed time ``tau`` from their harmonic parts (eq. 13.8)."""
         if self.harmonics == 0:
             return fam
         out = {}
         for b in FAMILIES[self.frame]:
             v = fam[b]
             for k in range(1, self.harmonics + 1):
-                v = (v + fam[f"{b}_c{k}"] * jnp.cos(k * omega * t)
-                     + fam[f"{b}_s{k}"] * jnp.sin(k * omega * t))
+                v = (v + fam[f"{b}_c{k}"] * jnp.cos(k * omega * tau)
+                     + fam[f"{b}_s{k}"] * jnp.sin(k * omega * tau))
             out[b] = v
         return out
 
@@ -170,7 +181,7 @@ def shaped_wake(surface, shape: WakeShape, times, dt, nw: int, omega, v_inf):
     def nodes(ec, t):
         f = jax.vmap(lambda e: trailing_edge(surface, t - e * dt, omega))(ec)  # [nw+1, ns+1, 3]
         fam = {n: val + der * (ec - eta)[:, None] for n, (val, der) in vals.items()}
-        fam = shape.at_time(fam, t, omega)
+        fam = shape.at_time(fam, (t - ec * dt)[:, None], omega)  # shed phase (13.8)
         ecb = jnp.broadcast_to(ec[:, None], (nw + 1, ns + 1))
         return o + shape.transform(f - o, fam, ecb) + (ec * dt)[:, None, None] * v
 

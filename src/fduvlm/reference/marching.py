@@ -31,7 +31,14 @@ from jax.scipy.linalg import lu_factor, lu_solve
 
 from .._compile import compiled
 from ..core import harmonic
-from ..core.aic import bound_state, case_topology, core_radius_sq, lattice_velocity, segments
+from ..core.aic import (
+    bound_state,
+    bound_states,
+    case_topology,
+    core_radius_sq,
+    lattice_velocity,
+    segments,
+)
 from ..core.biot_savart import induced_velocity, ring_normalwash
 from ..core.case import Flow
 from ..core.kinematics import Compose, Pitch, Plunge, Rotation, Steady, positions_and_velocities
@@ -265,16 +272,39 @@ def harmonic_fit(values, t, N, omega):
     return coef
 
 
-def march_results(case, name="case", **kw):
+@jax.jit
+def _period_loads(c, times, wake_nodes, G, Gw):
+    """Loads (8.1) of one periodic period of marching samples with the spectral ``dG/dt`` of
+    the samples (12.2a)."""
+    top = case_topology(c)
+    geo, geo_dot = bound_states(c, times)
+    Gdot = harmonic.periodic_derivative_matrix(times.shape[0], c.omega) @ G
+    return forces_and_moments(c, top, geo, geo_dot, wake_nodes, G, Gw, Gdot)
+
+
+def march_results(case, name="case", dgdt: str = "spectral", **kw):
     """Run :func:`march` and return the same :class:`~fduvlm.api.Results` as the frequency
     method: ``time``/``coefficients`` for the last period, ``fourier`` a least-squares fit of
-    the last period with ``case.harmonics`` harmonics (12.5)."""
+    the last period with ``case.harmonics`` harmonics (12.5).
+
+    ``dgdt``: "spectral" (default) recomputes the last period's loads with the spectral
+    derivative of its periodic circulation samples (12.2a), the frequency method's own
+    derivative, so that the two differ only where their circulation and wake differ;
+    "backward" keeps the loads of the march itself (12.2).
+    """
     from ..api import Results
 
+    check_choice("solver.dgdt", dgdt, ("spectral", "backward"))
     t0 = time.perf_counter()
     mr = march(case, **kw)
     spp = mr.steps_per_period
     sl = slice(len(mr.time) - spp, len(mr.time))
+    if dgdt == "spectral" and case.moving:
+        c = case.replace(wake_rows=mr.wake_rows)
+        force, moment = _period_loads(c, jnp.asarray(mr.time[sl]), jnp.asarray(mr.wake_nodes),
+                                      jnp.asarray(mr.gamma[sl]),
+                                      jnp.asarray(mr.wake_gamma.reshape(spp, -1)))
+        mr.force[sl], mr.moment[sl] = np.asarray(force), np.asarray(moment)
     coef = coefficients(case, jnp.asarray(mr.force[sl]), jnp.asarray(mr.moment[sl]))
     coef = {k: np.asarray(v) for k, v in coef.items()}
     N = case.harmonics
@@ -301,7 +331,7 @@ def march_results(case, name="case", **kw):
         bound_nodes=bn, wake_nodes=wn, surface_gamma=sg, surface_wake_gamma=swg,
         shapes=top.shapes, wake_rows=mr.wake_rows, dt=float(case.dt),
         extra={"periods": len(mr.time) // spp, "steps_per_period": spp,
-               "wake_model": kw.get("wake", "prescribed")})
+               "wake_model": kw.get("wake", "prescribed"), "dgdt": dgdt})
     res.wall_time_s = {"total": time.perf_counter() - t0,
                        "compile": mr.wall_time_s["compile"],
                        "solve": mr.wall_time_s["total"] - mr.wall_time_s["compile"]}

@@ -32,7 +32,7 @@ def best(fn, n=3):
     return min(ts)
 
 
-def study(label, case, shape, coef, k, periods, iters):
+def study(label, case, shape, coef, k, periods, iters, also=()):
     print(f"\n== {label} ==")
     x0 = shape.free_vector()
 
@@ -46,16 +46,24 @@ def study(label, case, shape, coef, k, periods, iters):
     t_grad = best(lambda: vg(x0))
     print(f"  objective {t_obj * 1e3:.1f} ms, value+gradient {t_grad * 1e3:.1f} ms: "
           f"gradient / objective = {t_grad / t_obj:.2f} (target <= 3)")
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        ff = optimize_wake(case, shape, method="lbfgs", maxiter=iters, progress=False)
-    r_ff = f.solve(ff.case)
-    t_ff = time.perf_counter() - t0
+    def run_ff():
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ff = optimize_wake(case, shape, method="lbfgs", maxiter=iters, progress=False)
+        return ff, f.solve(ff.case), time.perf_counter() - t0
+
+    def run_m():
+        t0 = time.perf_counter()
+        r = march_results(case, periods=periods, wake="free", progress=False)[0]
+        return r, time.perf_counter() - t0
+
+    # first calls include compilation; repeated calls (same shapes, as in a design loop)
+    # reuse the compiled programs
+    ff, r_ff, t_ff = run_ff()
+    r_m, t_m = run_m()
+    t_ff2, t_m2 = run_ff()[2], run_m()[1]
     r_p = f.solve(case)
-    t0 = time.perf_counter()
-    r_m, _ = march_results(case, periods=periods, wake="free", progress=False)
-    t_m = time.perf_counter() - t0
     r_pm, _ = march_results(case, periods=periods, wake="prescribed", progress=False)
 
     def val(r):
@@ -65,12 +73,22 @@ def study(label, case, shape, coef, k, periods, iters):
     name = f"mean {coef}" if k == 0 else f"|{coef}_{k}|"
     print(f"  force-free ({ff.iterations} L-BFGS-B iterations, J {ff.objective_initial:.3e} -> "
           f"{ff.objective_final:.3e}): {t_ff:.2f} s; free-wake marching {periods} periods: "
-          f"{t_m:.2f} s; ratio marching / force-free = {t_m / t_ff:.2f} (target >= 5)")
+          f"{t_m:.2f} s; ratio marching / force-free = {t_m / t_ff:.2f} (target >= 5); "
+          f"repeated: {t_ff2:.2f} s vs {t_m2:.2f} s, ratio {t_m2 / t_ff2:.2f}")
     print(f"  {name}: prescribed {val(r_p):.6f}, force-free {val(r_ff):.6f}, "
           f"prescribed marching {val(r_pm):.6f}, free marching {val(r_m):.6f}")
     print(f"  force-free vs free marching: {abs(val(r_ff) / val(r_m) - 1):.2%} (target <= 2%); "
           f"wake effect: frequency {val(r_ff) / val(r_p) - 1:+.3%}, "
           f"marching {val(r_m) / val(r_pm) - 1:+.3%}")
+    for c in also:
+        print(f"  mean {c}: prescribed {r_p.mean[c]:.6e}, force-free {r_ff.mean[c]:.6e}, "
+              f"prescribed marching {r_pm.mean[c]:.6e}, free marching {r_m.mean[c]:.6e}")
+    if k:
+        d = [np.linalg.norm(np.asarray(r.fourier[coef])[2 * k - 1:2 * k + 1]
+                            - np.asarray(r_m.fourier[coef])[2 * k - 1:2 * k + 1])
+             for r in (r_p, r_ff)]
+        print(f"  distance of the {coef}_{k} phasor from free marching: prescribed {d[0]:.2e}, "
+              f"force-free {d[1]:.2e}")
 
 
 def main():
@@ -81,10 +99,13 @@ def main():
                        advance_ratio=0.05, nc=2, ns=6, harmonics=1, rows=36)
     study("2-blade rotor, slow axial climb, 2x6 per blade, 36 rows", rotor,
           WakeShape.prescribed("cylindrical", ncp=8, ncp_span=4), "CT", 0, 8, args.iterations)
+    # M = T/dt: the prescribed frequency and marching answers are the same problem, so the
+    # free-wake march measures the wake's effect alone (loads with the spectral dG/dt, 12.2a)
     wing = plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5, nc=2, ns=6,
-                              harmonics=2, rows=36, dt=2 * math.pi / 12)
-    study("plunging wing AR 4, 2x6, h = c/4, k = 0.5, 36 rows", wing,
-          WakeShape.prescribed("cartesian", ncp=6, ncp_span=3), "CL", 1, 8, args.iterations)
+                              harmonics=4, rows=27, dt=2 * math.pi / 9)
+    study("plunging wing AR 4, 2x6, h = c/4, k = 0.5, N = 4, T/9, 27 rows", wing,
+          WakeShape.prescribed("cartesian", ncp=8, ncp_span=4, harmonics=1), "CL", 1, 12,
+          args.iterations, also=("CD",))
 
 
 if __name__ == "__main__":

@@ -4,8 +4,9 @@ Span 8 m, chord 2 m, amplitude 1.2 m, freestream 1 m/s along +x (the paper's fra
 [-1, 0, 0]). Choices the paper leaves open, fixed here: k = omega c / (2U) = 0.25; 4 x 12
 panels, cosine spanwise; N = 3; 40 steps per period, a wake of 2 periods (80 rows).
 Compared: the prescribed wake, the paper's z amplitude alone (Dz, 8 control points in eta),
-the default tensor product (8 x 4, all Cartesian families) and the free-wake marching twin
-(6 periods).
+the default tensor product (8 x 4, all Cartesian families and the shed-phase parts of the
+c families, theory eq. 13.8) and the free-wake marching twin (6 periods; its loads with the
+spectral dG/dt of its last period, theory eq. 12.2a).
 
 Run: python examples/plunging_wing.py [--out DIR] [--iterations 40]
 """
@@ -42,7 +43,8 @@ def main():
     for label, shape in (
         ("z amplitude only (paper)",
          WakeShape.prescribed("cartesian", ("Dz",), ncp=8, ncp_span=1)),
-        ("tensor product 8x4 (default)", WakeShape.prescribed("cartesian", ncp=8, ncp_span=4)),
+        ("tensor product 8x4 + phase (default)",
+         WakeShape.prescribed("cartesian", ncp=8, ncp_span=4, harmonics=1)),
     ):
         t0 = time.perf_counter()
         ff = optimize_wake(case, shape, method="lbfgs", maxiter=args.iterations)
@@ -65,8 +67,8 @@ def main():
     print(f"{'prescribed marching (6 periods)':32s} {amp(pm):8.4f} {pm.mean['CD']:9.5f}")
     print(f"{'free-wake marching (6 periods)':32s} {amp(fm):8.4f} {fm.mean['CD']:9.5f} "
           f"{'':>10} {t_fm:7.2f}")
-    print("(marching loads use a finite-difference dG/dt: compare marching with marching and "
-          "frequency with frequency; docs/theory.md sec. 12.2)")
+    print("(prescribed frequency vs prescribed marching: N = 3 harmonics against 40 steps per "
+          "period; the wake effect is each method's free/force-free minus its prescribed)")
 
     tt = np.linspace(0, T, 200)
     for name in ("CL", "CD"):
@@ -84,7 +86,7 @@ def main():
     plot_wakes([("prescribed", pres)] + [(k_, v[1]) for k_, v in runs.items()]
                + [("free-wake marching", fm)], out / "plunging_wakes.png",
                title="plunging-wing wake at t = 0 (paper fig. 8a)")
-    write_vtk(runs["tensor product 8x4 (default)"][1], out / "vtk")
+    write_vtk(runs["tensor product 8x4 + phase (default)"][1], out / "vtk")
     print("wrote", out)
 
 

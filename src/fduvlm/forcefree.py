@@ -78,20 +78,28 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
             raise FduvlmInputError(f"wake.regularization.{k}", v,
                                    "must name a family of the frame, with a weight >= 0")
 
-    def J(x):
+    def J(x):  # the objective and, as aux, the mean coefficients for the history
         c = case.replace(wake_shape=case.wake_shape.with_free_vector(x))
         sol = solve_case(c)
-        return objective(c, sol, reg), sol
+        return objective(c, sol, reg), _mean(sol)
 
-    vg = jax.jit(jax.value_and_grad(lambda x: J(x)[0]))
-    jf = jax.jit(lambda x: (lambda v: (v[0], _mean(v[1])))(J(x)))
+    # one compiled program serves the optimiser and the history (value, gradient, means)
+    vga = jax.jit(jax.value_and_grad(J, has_aux=True))
+
+    def vg(x):
+        (v, _), g = vga(x)
+        return v, g
+
     x0 = np.asarray(shape0.free_vector(), dtype=float)
     hist = []
     show = progress
     t0 = time.perf_counter()
+    means = {}
 
     def record(x, Jx, g):
-        _, m = jf(jnp.asarray(x))
+        m = means.get("last")
+        if m is None or not np.array_equal(means.get("x"), x):
+            (_, m), _ = vga(jnp.asarray(x))
         item = {"iteration": len(hist), "objective": float(Jx),
                 "gradient_norm": float(np.linalg.norm(g)) if g is not None else None,
                 **{k: float(v) for k, v in m.items()}}
@@ -110,8 +118,9 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
         cache = {}
 
         def fun(x):
-            v, g = vg(jnp.asarray(x))
+            (v, m), g = vga(jnp.asarray(x))
             cache["last"] = (float(v), np.asarray(g, dtype=float))
+            means.update(last=m, x=np.array(x, dtype=float))
             return cache["last"]
 
         res = minimize(fun, x0, jac=True, method="L-BFGS-B",
@@ -132,6 +141,7 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
                             jac=lambda x: np.asarray(jac(jnp.asarray(x))), method="trf",
                             max_nfev=maxiter, ftol=ftol, xtol=1e-12, gtol=gtol)
         x, Jf, nit = res.x, float(2 * res.cost), int(res.nfev)
+        means.clear()
         ok, msg = bool(res.status > 0), str(res.message)
         record(x, Jf, res.grad)
     else:

@@ -3,7 +3,8 @@
 At step n (t_n = n dt): the surfaces are placed at t_n; the wake holds the rows shed so far,
 row j carrying the trailing-edge circulation of step n-j-1 (the same rule as eq. 7.2); the
 flow-tangency system ``A_n G_n = b_n - B_n Gw_n`` is solved; loads use the same
-Kutta-Joukowski segments (eq. 8.1) with dG/dt by second-order backward differences (12.2);
+Kutta-Joukowski segments (eq. 8.1) with dG/dt by second-order backward differences (12.2;
+:func:`march_results` recomputes the last, periodic period with the spectral dG/dt, 12.2a);
 then a row is shed carrying ``G_TE(t_n)`` and the wake is convected (12.3):
 
 * prescribed: every node moves with the freestream, so node row k at step n is

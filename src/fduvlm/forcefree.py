@@ -25,6 +25,7 @@ from .core.wake import WakeShape
 from .errors import FduvlmInputError, check_choice, check_int
 
 METHODS = ("lbfgs", "least-squares", "ipopt")
+AUTO_REG = 0.01  # "auto" weight of every free family, relative to the initial residual J (13.6a)
 
 
 @dataclass
@@ -39,6 +40,7 @@ class ForceFreeResult:
     method: str
     history: list = field(default_factory=list)
     wall_time_s: float = 0.0
+    regularization: dict = field(default_factory=dict)
 
     def to_dict(self):
         shape = self.case.wake_shape
@@ -50,17 +52,23 @@ class ForceFreeResult:
             "iterations": self.iterations, "converged": self.converged,
             "message": self.message, "frame": shape.frame, "free": list(shape.free),
             "control_points": {k: np.asarray(v).tolist() for k, v in shape.control.items()},
+            "regularization": self.regularization,
             "history": self.history, "wall_time_s": self.wall_time_s,
         }
 
 
 def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
                   maxiter: int = 100, gtol: float = 1e-7, ftol: float = 1e-10,
-                  reg: dict | None = None, progress: bool | None = None) -> ForceFreeResult:
+                  reg: dict | str | None = "auto",
+                  progress: bool | None = None) -> ForceFreeResult:
     """Drive the wake control points toward a force-free wake (minimise J, eq. 13.6).
 
     ``shape`` (or ``case.wake_shape``) gives the families, their sizes and which are free;
-    ``reg`` maps family names to the paper's regularisation weights r1..r6.
+    ``reg`` maps family names to the paper's regularisation weights r1..r6 (absolute);
+    "auto" (default) weights every free family by ``AUTO_REG`` times the initial residual
+    objective (eq. 13.6a): without it the objective has spurious minima in which the wake
+    folds onto the surface, lowering the circulation and with it every residual;
+    ``None`` or ``{}``: no regularisation.
     """
     check_choice("wake.optimizer", method, METHODS)
     maxiter = check_int("wake.max_iterations", maxiter, 1)
@@ -72,19 +80,25 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
     shape0 = case.wake_shape
     if shape0.n_free() == 0:
         raise FduvlmInputError("wake.families", shape0.free, "no free control points")
-    reg = dict(reg or {})
-    for k, v in reg.items():
-        if k not in shape0.control or not np.isfinite(v) or v < 0:
+    auto = isinstance(reg, str)
+    if auto:
+        check_choice("wake.regularization", reg, ("auto",))
+    user = {} if auto else dict(reg or {})
+    for k, v in user.items():
+        if (k not in shape0.control or isinstance(v, bool) or not isinstance(v, (int, float))
+                or not np.isfinite(v) or v < 0):
             raise FduvlmInputError(f"wake.regularization.{k}", v,
                                    "must name a family of the frame, with a weight >= 0")
+    # the weights are traced arguments of one compiled program; the set of keys is its
+    # structure, so the "auto" weights can be set after a first evaluation at zero weight
+    keys = sorted({k for k, v in user.items() if v > 0} | (set(shape0.free) if auto else set()))
+    reg = {k: jnp.asarray(float(user.get(k, 0.0))) for k in keys}
 
-    def J(x):  # the objective and, as aux, the mean coefficients for the history
-        c = case.replace(wake_shape=case.wake_shape.with_free_vector(x))
-        sol = solve_case(c)
-        return objective(c, sol, reg), _mean(sol)
+    def J(x):
+        return _objective_and_means(x, case, reg)
 
-    # one compiled program serves the optimiser and the history (value, gradient, means)
-    vga = jax.jit(jax.value_and_grad(J, has_aux=True))
+    def vga(x):
+        return _value_grad(x, case, reg)
 
     def vg(x):
         (v, _), g = vga(x)
@@ -109,6 +123,10 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
             sys.stderr.write(f"  force-free {method}: iter {item['iteration']:4d}  "
                              f"J {item['objective']:.6e}{gn}\n")
 
+    if auto:  # eq. 13.6a: relative to the residual part of J at the start
+        j_res = float(_value_grad(jnp.asarray(x0), case, {k: 0.0 * v for k, v in reg.items()})
+                      [0][0])
+        reg = {k: (v if k in user else jnp.asarray(AUTO_REG * j_res)) for k, v in reg.items()}
     J0, g0 = vg(jnp.asarray(x0))
     J0 = float(J0)
     record(x0, J0, np.asarray(g0))
@@ -131,14 +149,9 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
     elif method == "least-squares":
         from scipy.optimize import least_squares
 
-        def resid(x):
-            c = case.replace(wake_shape=case.wake_shape.with_free_vector(x))
-            return objective_terms(c, solve_case(c), reg)
-
-        rf = jax.jit(resid)
-        jac = jax.jit(jax.jacfwd(resid))
-        res = least_squares(lambda x: np.asarray(rf(jnp.asarray(x))), x0,
-                            jac=lambda x: np.asarray(jac(jnp.asarray(x))), method="trf",
+        res = least_squares(lambda x: np.asarray(_terms(jnp.asarray(x), case, reg)), x0,
+                            jac=lambda x: np.asarray(_terms_jac(jnp.asarray(x), case, reg)),
+                            method="trf",
                             max_nfev=maxiter, ftol=ftol, xtol=1e-12, gtol=gtol)
         x, Jf, nit = res.x, float(2 * res.cost), int(res.nfev)
         means.clear()
@@ -153,11 +166,31 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
                       f"iterations: {msg}; objective {J0:.4e} -> {Jf:.4e}", stacklevel=2)
     final = case.replace(wake_shape=case.wake_shape.with_free_vector(jnp.asarray(x)))
     return ForceFreeResult(final, x, J0, Jf, nit, ok, msg, method, hist,
-                           time.perf_counter() - t0)
+                           time.perf_counter() - t0, {k: float(v) for k, v in reg.items()})
 
 
 def _mean(sol):
     return {k: v for k, v in sol.mean.items() if k in ("CL", "CD", "CT", "CP")}
+
+
+# Module-level programs with the case and the regularisation as arguments: jit caches them by
+# the case's structure, so a second optimisation of a case of the same sizes (a design loop,
+# a restart) reuses the compiled objective, gradient and Jacobian.
+def _objective_and_means(x, case, reg):
+    """J (eq. 13.6) and, as aux, the mean coefficients for the history."""
+    c = case.replace(wake_shape=case.wake_shape.with_free_vector(x))
+    sol = solve_case(c)
+    return objective(c, sol, reg), _mean(sol)
+
+
+def _terms_of(x, case, reg):
+    c = case.replace(wake_shape=case.wake_shape.with_free_vector(x))
+    return objective_terms(c, solve_case(c), reg)
+
+
+_value_grad = jax.jit(jax.value_and_grad(_objective_and_means, has_aux=True))
+_terms = jax.jit(_terms_of)
+_terms_jac = jax.jit(jax.jacfwd(_terms_of))
 
 
 def _ipopt(fun, vg, x0, maxiter, tol, record):

@@ -85,14 +85,14 @@ def test_tensor_product_optimisation_on_rotor_reduces_objective_and_contracts():
 def test_plunging_force_free_wake_lies_closer_to_free_wake_marching():
     """M = T/dt, so the prescribed frequency and marching answers are the same problem
     (equal to round-off); the free-wake march then measures the wake's effect alone, and the
-    force-free wake (shed-phase parts, theory eq. 13.8) must move the coefficients and the
-    wake toward it."""
+    force-free wake (shed-phase parts, theory eq. 13.8; default regularisation, 13.6a) must
+    move the coefficients and the wake toward it."""
     case = plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5, nc=2, ns=6,
-                              harmonics=4, rows=27, dt=2 * math.pi / 9)
+                              harmonics=4, rows=27, dt=2 * math.pi / 9, alpha=0.08)
     shape = WakeShape.prescribed("cartesian", ncp=8, ncp_span=4, harmonics=1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = optimize_wake(case, shape, method="lbfgs", maxiter=100, progress=False)
+        res = optimize_wake(case, shape, method="lbfgs", maxiter=300, progress=False)
     assert res.objective_final < 0.1 * res.objective_initial
     pres, ff = f.solve(case), f.solve(res.case)
     free, mr = march_results(case, periods=12, wake="free", progress=False)
@@ -102,11 +102,13 @@ def test_plunging_force_free_wake_lies_closer_to_free_wake_marching():
         return np.asarray(r.fourier["CL"])[1:3]
 
     np.testing.assert_allclose(cl1(pres_m), cl1(pres), atol=1e-12)
+    for k in ("CL", "CD"):  # the means move the marching way, and closer to it
+        d_march = free.mean[k] - pres.mean[k]
+        d_ff = ff.mean[k] - pres.mean[k]
+        assert d_ff * d_march > 0 and abs(d_ff - d_march) < abs(d_march), (k, d_ff, d_march)
     d_pres = np.linalg.norm(cl1(pres) - cl1(free))
     d_ff = np.linalg.norm(cl1(ff) - cl1(free))
-    assert d_ff < 0.7 * d_pres, (d_ff, d_pres)
-    # the mean drag moves the same way as in the march
-    assert (ff.mean["CD"] - pres.mean["CD"]) * (free.mean["CD"] - pres.mean["CD"]) > 0
+    assert d_ff < d_pres, (d_ff, d_pres)
     # and so does the wake (the first 22 rows: the truncated end is not comparable)
     near = slice(0, 22 * 7)
     X_free = mr.wake_nodes[0]
@@ -139,6 +141,14 @@ def test_optimiser_reports_non_convergence():
     with pytest.warns(UserWarning, match="did not converge"):
         res = optimize_wake(case, shape, method="lbfgs", maxiter=1, progress=False)
     assert res.converged is False and res.iterations == 1
+    # the default ("auto") regularisation: every free family, 0.01 x the initial J (13.6a)
+    assert set(res.regularization) == {"Dz", "cz"}
+    for v in res.regularization.values():
+        assert v == pytest.approx(0.01 * res.objective_initial, rel=1e-12)
+    with pytest.raises(Exception, match="wake.regularization"):
+        optimize_wake(case, shape, maxiter=1, reg="strong", progress=False)
+    with pytest.raises(Exception, match="wake.regularization.Dz"):
+        optimize_wake(case, shape, maxiter=1, reg={"Dz": float("nan")}, progress=False)
 
 
 @pytest.mark.slow

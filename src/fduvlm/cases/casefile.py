@@ -335,13 +335,13 @@ def _force_free(w, rotor_ref, surfaces, unsteady):
     else:
         origin, axis = surfaces[0].geometry.origin, (0.0, 0.0, 1.0)
     origin = _vec(w, "origin", "wake", origin)
-    reg = w.get("regularization", {})
+    reg = w.get("regularization", "auto")
     if isinstance(reg, (int, float)) and not isinstance(reg, bool):
-        reg = {n: float(reg) for n in FAMILIES[frame]}
-    if not isinstance(reg, dict):
+        reg = {n: float(reg) for n in fams}
+    if reg != "auto" and not isinstance(reg, dict):
         raise FduvlmInputError("wake.regularization", reg,
-                               "must be a number or a table {family = weight}")
-    for k, v in reg.items():
+                               'must be "auto", a number or a table {family = weight}')
+    for k, v in (reg.items() if isinstance(reg, dict) else ()):
         check_choice("wake.regularization", k, names)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
             raise FduvlmInputError(f"wake.regularization.{k}", v, "must be a number >= 0")
@@ -351,5 +351,6 @@ def _force_free(w, rotor_ref, surfaces, unsteady):
         frame, tuple(fams), _int(w, "control_points", "wake", 8, 2),
         _int(w, "control_points_span", "wake", 4, 1), _int(w, "degree", "wake", 3, 0),
         clustering, origin, axis, harmonics)
-    return {"wake_shape": shape, "regularization": {k: float(v) for k, v in reg.items()},
+    return {"wake_shape": shape,
+            "regularization": reg if reg == "auto" else {k: float(v) for k, v in reg.items()},
             "optimizer": optimizer, "max_iterations": _int(w, "max_iterations", "wake", 30, 1)}

@@ -63,7 +63,8 @@ def residual_terms(case, r, reg=None):
     parts = [(jnp.sqrt(w)[None, :, None] * r).reshape(-1) / scale]
     if case.wake_shape is not None and reg:
         for n, P in case.wake_shape.control.items():
-            if reg.get(n, 0.0) > 0:
+            # a weight may be traced (a jit argument): its presence decides, not its value
+            if n in reg and not (isinstance(reg[n], (int, float)) and reg[n] <= 0):
                 p0 = reference_value(n)
                 parts.append(jnp.sqrt(reg[n]) * (P - p0).reshape(-1))
     return jnp.concatenate(parts)

@@ -3,7 +3,7 @@ wall time, the difference in mean CT / CL amplitude, and gradient cost / objecti
 measured side by side in one run. Targets (issue 4): within 2% of the marching coefficients
 at >= 5x less wall time; gradient <= 3x one objective evaluation.
 
-Run: python benchmarks/bench_forcefree.py [--iterations 30]
+Run: python benchmarks/bench_forcefree.py [--iterations 30] [--wing-iterations 300]
 """
 
 import argparse
@@ -94,6 +94,7 @@ def study(label, case, shape, coef, k, periods, iters, also=()):
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--iterations", type=int, default=30)
+    p.add_argument("--wing-iterations", type=int, default=300)
     args = p.parse_args()
     rotor = rotor_case(radius=1.0, chord=0.12, blades=2, pitch=0.25, omega=20.0,
                        advance_ratio=0.05, nc=2, ns=6, harmonics=1, rows=36)
@@ -101,11 +102,12 @@ def main():
           WakeShape.prescribed("cylindrical", ncp=8, ncp_span=4), "CT", 0, 8, args.iterations)
     # M = T/dt: the prescribed frequency and marching answers are the same problem, so the
     # free-wake march measures the wake's effect alone (loads with the spectral dG/dt, 12.2a)
+    # (the case of tests/physics/test_forcefree.py; L-BFGS-B needs ~300 iterations on it)
     wing = plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5, nc=2, ns=6,
-                              harmonics=4, rows=27, dt=2 * math.pi / 9)
-    study("plunging wing AR 4, 2x6, h = c/4, k = 0.5, N = 4, T/9, 27 rows", wing,
+                              harmonics=4, rows=27, dt=2 * math.pi / 9, alpha=0.08)
+    study("plunging wing AR 4, 2x6, h = c/4, alpha = 0.08, k = 0.5, N = 4, T/9, 27 rows", wing,
           WakeShape.prescribed("cartesian", ncp=8, ncp_span=4, harmonics=1), "CL", 1, 12,
-          args.iterations, also=("CD",))
+          args.wing_iterations, also=("CL", "CD"))
 
 
 if __name__ == "__main__":

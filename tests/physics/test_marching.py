@@ -37,6 +37,8 @@ def test_exact_equivalence_plunging_wing():
     assert np.abs(back.coefficients["CL"] - cl).max() > 0.01 * np.abs(cl).max()
     with pytest.raises(Exception, match="solver.dgdt"):
         march_results(case, dgdt="central", periods=1)
+    with pytest.raises(Exception, match="solver.ramp_periods"):
+        march_results(case, periods=2, ramp_periods=1.5)
 
 
 @pytest.mark.slow

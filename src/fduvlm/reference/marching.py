@@ -296,6 +296,12 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     from ..api import Results
 
     check_choice("solver.dgdt", dgdt, ("spectral", "backward"))
+    periods, ramp = kw.get("periods", 5), kw.get("ramp_periods", 0.0)
+    if (dgdt == "spectral" and isinstance(periods, int) and isinstance(ramp, (int, float))
+            and ramp > periods - 1):
+        raise FduvlmInputError("solver.ramp_periods", ramp,
+                               f"must end before the last of the {periods} periods: the "
+                               "spectral dG/dt needs a periodic last period")
     t0 = time.perf_counter()
     mr = march(case, **kw)
     spp = mr.steps_per_period

@@ -307,7 +307,7 @@ def parse_case(data: dict):
 
 def _force_free(w, rotor_ref, surfaces, unsteady):
     """The force-free wake settings of ``[wake]`` (theory sec. 13; defaults: the tensor
-    product of 8 x 4 control points, clustered knots, Gauss-Newton; for a Cartesian frame
+    product of 8 x 4 control points, clustered knots, L-BFGS-B; for a Cartesian frame
     in an unsteady case one shed-phase harmonic; the families of
     :func:`~fduvlm.core.wake.default_free`)."""
     from ..core.wake import FAMILIES, WakeShape, default_free, family_names
@@ -345,7 +345,11 @@ def _force_free(w, rotor_ref, surfaces, unsteady):
         check_choice("wake.regularization", k, names)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
             raise FduvlmInputError(f"wake.regularization.{k}", v, "must be a number >= 0")
-    optimizer = w.get("optimizer", "least-squares")
+    # L-BFGS-B: one adjoint gradient per iteration whatever the number of control points; the
+    # Gauss-Newton Jacobian costs one forward pass per control point (384 on an 8 x 4 wing
+    # with shed-phase parts: 20 evaluations took 67 s, 400 L-BFGS-B iterations 16 s, both to
+    # J = 6.066e-4 with the same regularisation)
+    optimizer = w.get("optimizer", "lbfgs")
     check_choice("wake.optimizer", optimizer, METHODS)
     shape = WakeShape.prescribed(
         frame, tuple(fams), _int(w, "control_points", "wake", 8, 2),
@@ -353,4 +357,4 @@ def _force_free(w, rotor_ref, surfaces, unsteady):
         clustering, origin, axis, harmonics)
     return {"wake_shape": shape,
             "regularization": reg if reg == "auto" else {k: float(v) for k, v in reg.items()},
-            "optimizer": optimizer, "max_iterations": _int(w, "max_iterations", "wake", 30, 1)}
+            "optimizer": optimizer, "max_iterations": _int(w, "max_iterations", "wake", 200, 1)}

@@ -28,8 +28,10 @@ def test_exact_equivalence_plunging_wing():
     # loads: with the spectral dG/dt of the periodic samples (12.2a) the marching loads are
     # the frequency method's; the march's own backward difference (12.2) is not
     s = jax.jit(f.solve_case)(case)
-    spec, _ = march_results(case, periods=20, progress=False)
-    back, _ = march_results(case, dgdt="backward", periods=20, progress=False)
+    spec, raw_spec = march_results(case, periods=20, progress=False)
+    back, raw_back = march_results(case, dgdt="backward", periods=20, progress=False)
+    # the raw march record keeps the loads as marched (12.2) either way
+    np.testing.assert_array_equal(raw_spec.force, raw_back.force)
     for k in ("CL", "CD", "Cm"):
         ref = np.asarray(s.coefficients[k])
         np.testing.assert_allclose(spec.coefficients[k], ref, atol=1e-10 * np.abs(ref).max())

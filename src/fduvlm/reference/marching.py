@@ -306,13 +306,13 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     mr = march(case, **kw)
     spp = mr.steps_per_period
     sl = slice(len(mr.time) - spp, len(mr.time))
+    force, moment = mr.force[sl], mr.moment[sl]  # the march's own record stays as it ran
     if dgdt == "spectral" and case.moving:
         c = case.replace(wake_rows=mr.wake_rows)
-        force, moment = _period_loads(c, jnp.asarray(mr.time[sl]), jnp.asarray(mr.wake_nodes),
-                                      jnp.asarray(mr.gamma[sl]),
-                                      jnp.asarray(mr.wake_gamma.reshape(spp, -1)))
-        mr.force[sl], mr.moment[sl] = np.asarray(force), np.asarray(moment)
-    coef = coefficients(case, jnp.asarray(mr.force[sl]), jnp.asarray(mr.moment[sl]))
+        force, moment = (np.asarray(x) for x in _period_loads(
+            c, jnp.asarray(mr.time[sl]), jnp.asarray(mr.wake_nodes), jnp.asarray(mr.gamma[sl]),
+            jnp.asarray(mr.wake_gamma.reshape(spp, -1))))
+    coef = coefficients(case, jnp.asarray(force), jnp.asarray(moment))
     coef = {k: np.asarray(v) for k, v in coef.items()}
     N = case.harmonics
     t_last = mr.time[sl]
@@ -333,8 +333,8 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     res = Results(
         name=name, method="time-marching", harmonics=N, omega=float(case.omega),
         time=t_last - t_last[0], coefficients=coef, fourier=four,
-        mean={k: float(v[0]) for k, v in four.items()}, force=mr.force[sl],
-        moment=mr.moment[sl], gamma=gam, gamma_te=gam[:, top.te], gamma_wake=mr.wake_gamma,
+        mean={k: float(v[0]) for k, v in four.items()}, force=force,
+        moment=moment, gamma=gam, gamma_te=gam[:, top.te], gamma_wake=mr.wake_gamma,
         bound_nodes=bn, wake_nodes=wn, surface_gamma=sg, surface_wake_gamma=swg,
         shapes=top.shapes, wake_rows=mr.wake_rows, dt=float(case.dt),
         extra={"periods": len(mr.time) // spp, "steps_per_period": spp,

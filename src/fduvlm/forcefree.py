@@ -108,11 +108,12 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
     hist = []
     show = progress
     t0 = time.perf_counter()
-    means = {}
+    last = {}  # the optimiser's latest evaluation: x, objective, gradient, means
 
     def record(x, Jx, g):
-        m = means.get("last")
-        if m is None or not np.array_equal(means.get("x"), x):
+        if "x" in last and np.array_equal(last["x"], x):
+            m = last["means"]
+        else:
             (_, m), _ = vga(jnp.asarray(x))
         item = {"iteration": len(hist), "objective": float(Jx),
                 "gradient_norm": float(np.linalg.norm(g)) if g is not None else None,
@@ -133,16 +134,14 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
     if method == "lbfgs":
         from scipy.optimize import minimize
 
-        cache = {}
-
         def fun(x):
             (v, m), g = vga(jnp.asarray(x))
-            cache["last"] = (float(v), np.asarray(g, dtype=float))
-            means.update(last=m, x=np.array(x, dtype=float))
-            return cache["last"]
+            last.update(x=np.array(x, dtype=float), J=float(v), g=np.asarray(g, dtype=float),
+                        means=m)
+            return last["J"], last["g"]
 
         res = minimize(fun, x0, jac=True, method="L-BFGS-B",
-                       callback=lambda xk: record(xk, *cache["last"]),
+                       callback=lambda xk: record(xk, last["J"], last["g"]),
                        options=dict(maxiter=maxiter, gtol=gtol, ftol=ftol))
         x, Jf, nit, ok, msg = res.x, float(res.fun), int(res.nit), bool(res.success), str(
             res.message)
@@ -154,7 +153,6 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
                             method="trf",
                             max_nfev=maxiter, ftol=ftol, xtol=1e-12, gtol=gtol)
         x, Jf, nit = res.x, float(2 * res.cost), int(res.nfev)
-        means.clear()
         ok, msg = bool(res.status > 0), str(res.message)
         record(x, Jf, res.grad)
     else:

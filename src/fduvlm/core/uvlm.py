@@ -41,12 +41,15 @@ class Solution:
     wake_nodes: jnp.ndarray
 
 
-def assemble(case):
-    """Geometry, wake, weights, AIC and right-hand side of eq. 7.3 for all instances."""
+def assemble(case, wake=None):
+    """Geometry, wake, weights, AIC and right-hand side of eq. 7.3 for all instances.
+
+    ``wake[M, Nw, 3]``: wake nodes given explicitly (the periodic free wake, theory sec. 14);
+    None: the case's own prescribed or shaped wake (eq. 6.1 / 13.3)."""
     top = case_topology(case)
     times = harmonic.instance_times(case.harmonics, case.omega)
     geo, geo_dot = bound_states(case, times)
-    wn = wake_nodes(case, times)
+    wn = wake_nodes(case, times) if wake is None else wake
     W = shed_weights(case, times)
     A, C = influence(case, top, geo, wn, W)
     b = rhs(case, geo, geo_dot)
@@ -70,9 +73,10 @@ def loads(case, top, geo, geo_dot, wake, W, G):
     return Gw, force, moment, coefficients(case, force, moment)
 
 
-def solve_case(case) -> Solution:
-    """Solve a :class:`~fduvlm.core.case.Case` (jit-able, differentiable)."""
-    s = assemble(case)
+def solve_case(case, wake=None) -> Solution:
+    """Solve a :class:`~fduvlm.core.case.Case` (jit-able, differentiable); ``wake[M, Nw, 3]``
+    replaces the case's wake geometry when given (see :func:`assemble`)."""
+    s = assemble(case, wake)
     top = s["top"]
     N = case.harmonics
     G = harmonic_solve(s["A"], s["C"], jnp.asarray(top.te), s["b"])

@@ -1,0 +1,323 @@
+"""Periodic free wake at full resolution, solved as a root (theory sec. 14), pure JAX.
+
+Unknowns: the wake node rows 1..nw of every surface at the M instances, ``Y[M, Nu, 3]``
+(``Nu = sum_s nw (ns_s + 1)``); row 0 is the trailing edge from the kinematics. The residual
+is the marching twin's convection step made periodic (eq. 14.1):
+
+    R_i[k] = X(t_i + dt)[k] - (X_i[k-1] + dt (v_inf + v_ind(X_i[k-1], t_i))),  k = 1..nw
+
+with ``X(t_i + dt) = sum_m S_im X_m`` the trigonometric interpolant (eq. 2.5), the bound
+circulation from the harmonic solve for the current wake (eq. 7.3) and ``v_ind`` from every
+bound and wake ring. At M = T/dt, ``S`` is the cyclic shift, so the periodic state of
+``reference.march(wake="free")`` is an exact root.
+
+Solvers (eq. 14.3-14.5): Newton-Krylov (matrix-free Jacobian-vector products by
+``jax.linearize``, GMRES, right-preconditioned by the convection operator ``P``, the Jacobian
+without the induced-velocity term, inverted row by row; backtracking line search) and the
+relaxation sweep ``Y <- Y - P^-1 R(Y)`` with Anderson acceleration. Both are
+``lax.while_loop`` programs; derivatives of the root come from the implicit function theorem
+through ``lax.custom_root`` (eq. 14.6): one transposed GMRES solve per reverse pass.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+from jax.scipy.sparse.linalg import gmres
+
+from . import harmonic
+from .aic import case_topology, lattice_velocity
+from .loads import reference_speed
+from .solve import harmonic_solve
+from .uvlm import assemble, shed_circulation
+from .wake import prescribed_wake, trailing_edge
+
+METHODS = ("newton", "anderson")
+
+
+# --- layout: unknown rows <-> full wake nodes ----------------------------------------------
+
+
+def _split(top, Y):
+    """``Y[M, Nu, 3]`` -> per surface ``[M, nw, ns+1, 3]``."""
+    out, off = [], 0
+    M = Y.shape[0]
+    for (_, ns) in top.shapes:
+        n = top.nw * (ns + 1)
+        out.append(Y[:, off:off + n].reshape(M, top.nw, ns + 1, 3))
+        off += n
+    return out
+
+
+def _join(parts):
+    M = parts[0].shape[0]
+    return jnp.concatenate([p.reshape(M, -1, 3) for p in parts], axis=1)
+
+
+def trailing_edges(case, times):
+    """Row 0 of every surface's wake at the instances: per surface ``[M, ns+1, 3]``."""
+    return [jax.vmap(lambda t, s=s: trailing_edge(s, t, case.omega))(times)
+            for s in case.surfaces]
+
+
+def full_nodes(case, times, Y):
+    """Wake nodes ``[M, Nw, 3]`` (global layout of :func:`aic.topology`) from the unknown
+    rows ``Y[M, Nu, 3]`` and the trailing edges."""
+    top = case_topology(case)
+    te = trailing_edges(case, times)
+    return _join([jnp.concatenate([f[:, None], y], axis=1)
+                  for f, y in zip(te, _split(top, Y), strict=True)])
+
+
+def unknowns(case, X):
+    """Rows 1..nw of every surface of wake nodes ``X[M, Nw, 3]``: ``Y[M, Nu, 3]``."""
+    top = case_topology(case)
+    M = X.shape[0]
+    parts = [X[:, sl].reshape(M, top.nw + 1, ns + 1, 3)[:, 1:]
+             for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True)]
+    return _join(parts)
+
+
+def prescribed_start(case):
+    """The prescribed wake (eq. 6.1) as unknowns: the default initial guess."""
+    times = harmonic.instance_times(case.harmonics, case.omega)
+    X = jnp.concatenate([prescribed_wake(s, times, case.dt, case.wake_rows, case.omega,
+                                         case.flow.velocity).reshape(times.shape[0], -1, 3)
+                         for s in case.surfaces], axis=1)
+    return unknowns(case, X)
+
+
+def shift_matrices(case):
+    """``S[i, m]``: interpolation weights of ``x(t_i + dt)`` from the instances (eq. 2.5), and
+    its inverse, the weights of ``x(t_i - dt)`` (eq. 14.2: a rotation of every harmonic)."""
+    times = harmonic.instance_times(case.harmonics, case.omega)
+    S = harmonic.interpolation_weights(times + case.dt, case.harmonics, case.omega)
+    Sinv = harmonic.interpolation_weights(times - case.dt, case.harmonics, case.omega)
+    return S, Sinv
+
+
+# --- residual (eq. 14.1) -------------------------------------------------------------------
+
+
+def state(case, Y):
+    """Circulation solve and lattice velocity for the wake ``Y``: a dict of the assembled
+    system (see :func:`uvlm.assemble`), ``G``, ``Gw`` and the fluid velocity ``V[M, Nw, 3]``
+    at every wake node (eq. 14.1)."""
+    times = harmonic.instance_times(case.harmonics, case.omega)
+    X = full_nodes(case, times, Y)
+    s = assemble(case, wake=X)
+    top = s["top"]
+    te = jnp.asarray(top.te)
+    G = harmonic_solve(s["A"], s["C"], te, s["b"])
+    Gw = shed_circulation(s["W"], G, te)
+    M = X.shape[0]
+    v = lattice_velocity(case, top, X, s["geo"]["nodes"], X, G, Gw.reshape(M, -1))
+    s.update(G=G, Gw=Gw, V=jnp.asarray(case.flow.velocity, dtype=float) + v, X=X)
+    return s
+
+
+def residual(case, Y):
+    """Periodic convection residual ``R[M, Nu, 3]`` (eq. 14.1), in metres."""
+    s = state(case, Y)
+    top = s["top"]
+    S, _ = shift_matrices(case)
+    Z = s["X"] + case.dt * s["V"]  # where each node is one step later
+    Zs = [Z[:, sl].reshape(Z.shape[0], top.nw + 1, ns + 1, 3)[:, :-1]
+          for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True)]
+    return jnp.einsum("im,mnk->ink", S, Y) - _join(Zs)
+
+
+def residual_scale(case, Y):
+    """``sqrt(n) dt U_ref``: the norm of a residual of one freestream step at every node;
+    ``|R| / scale`` is the relative residual the solvers report (eq. 14.3)."""
+    return jnp.sqrt(Y.size / 3.0) * case.dt * reference_speed(case)
+
+
+# --- the convection operator and its inverse (eq. 14.2) -----------------------------------
+
+
+def _rows_apply(top, Y, fn):
+    return _join([fn(p) for p in _split(top, Y)])
+
+
+def precondition(case):
+    """``(P^-1, P^-T)`` as functions of ``[M, Nu, 3]`` arrays. ``P d = S d[k] - d[k-1]``
+    (``d[0] = 0``) is the Jacobian of eq. 14.1 without the induced velocity; its inverse is
+    the row sweep ``d[k] = S^-1 (r[k] + d[k-1])`` (the classic relaxation), its transpose's
+    the backward sweep ``l[k] = S^-T (r[k] + l[k+1])``."""
+    top = case_topology(case)
+    _, Sinv = shift_matrices(case)
+
+    def fwd_one(r):  # r [M, nw, ns+1, 3]
+        def body(d_prev, rk):
+            d = jnp.einsum("im,m...->i...", Sinv, rk + d_prev)
+            return d, d
+        _, d = jax.lax.scan(body, jnp.zeros_like(r[:, 0]), jnp.moveaxis(r, 1, 0))
+        return jnp.moveaxis(d, 0, 1)
+
+    def bwd_one(r):
+        def body(l_next, rk):
+            lk = jnp.einsum("mi,m...->i...", Sinv, rk + l_next)
+            return lk, lk
+        _, lam = jax.lax.scan(body, jnp.zeros_like(r[:, 0]), jnp.moveaxis(r, 1, 0),
+                              reverse=True)
+        return jnp.moveaxis(lam, 0, 1)
+
+    return (lambda r: _rows_apply(top, r, fwd_one)), (lambda r: _rows_apply(top, r, bwd_one))
+
+
+# --- solvers (eq. 14.3-14.5) ---------------------------------------------------------------
+
+
+def _norm(x):
+    return jnp.sqrt(jnp.sum(x * x))
+
+
+def _finite_le(a, b):
+    """``a <= b`` with NaN counted as failure."""
+    return jnp.isfinite(a) & (a <= b)
+
+
+def newton_krylov(F, Y0, Pinv, scale, tol, maxiter, krylov=30, max_halvings=6):
+    """Inexact Newton: ``J d = -R`` by GMRES right-preconditioned with ``P^-1`` (relative
+    tolerance ``min(1e-2, rel)`` -- superlinear, quadratic near the root), then backtracking on
+    ``|R|`` (step halved until ``|R|`` decreases by the Armijo factor 1e-4, at most
+    ``max_halvings`` times). Returns ``(Y, (history[maxiter+1], iterations, evaluations))``;
+    the history holds the relative residual after every iteration (NaN past the last)."""
+    r0 = F(Y0)
+    rel0 = _norm(r0) / scale
+    hist0 = jnp.full(maxiter + 1, jnp.nan).at[0].set(rel0)
+
+    def cond(c):
+        k, _, _, rel, _, _, ok = c
+        return (k < maxiter) & (rel > tol) & ok
+
+    def body(c):
+        k, Y, r, rel, hist, nev, _ = c
+        _, jvp = jax.linearize(F, Y)
+
+        def A(v):  # right preconditioning: J P^-1 w, then d = P^-1 w
+            return jvp(Pinv(v))
+
+        w, _ = gmres(A, -r, tol=jnp.minimum(1e-2, rel), restart=krylov, maxiter=1,
+                     solve_method="incremental")
+        d = Pinv(w)
+        n0 = _norm(r)
+
+        def ls_cond(s):
+            a, _, rn, j = s
+            return (~_finite_le(rn, (1 - 1e-4 * a) * n0)) & (j < max_halvings)
+
+        def ls_body(s):
+            a, _, _, j = s
+            a = 0.5 * a
+            rn_ = F(Y + a * d)
+            return a, rn_, _norm(rn_), j + 1
+
+        r1 = F(Y + d)
+        a, r_new, n_new, j = jax.lax.while_loop(ls_cond, ls_body, (1.0, r1, _norm(r1), 0))
+        ok = _finite_le(n_new, (1 - 1e-4 * a) * n0)
+        Y_new = jnp.where(ok, Y + a * d, Y)
+        r_new = jnp.where(ok, r_new, r)
+        rel_new = jnp.where(ok, n_new / scale, rel)
+        return (k + 1, Y_new, r_new, rel_new, hist.at[k + 1].set(n_new / scale),
+                nev + 1 + j + 1, ok)
+
+    k, Y, _, _, hist, nev, _ = jax.lax.while_loop(
+        cond, body, (0, Y0, r0, rel0, hist0, 1, jnp.isfinite(rel0)))
+    return Y, (hist, k, nev)
+
+
+def anderson(F, Y0, Pinv, scale, tol, maxiter, depth=5, beta=1.0, reg=1e-12):
+    """Relaxation ``Y <- Y - P^-1 R(Y)`` (eq. 14.4) with Anderson acceleration of depth
+    ``depth`` (type II, mixing ``beta``, Tikhonov ``reg`` on the small least-squares problem).
+    Returns ``(Y, (history[maxiter+1], iterations, evaluations))``."""
+    n = Y0.size
+    dX = jnp.zeros((depth, n))
+    dG = jnp.zeros((depth, n))
+    r0 = F(Y0)
+    g0 = -Pinv(r0).reshape(-1)
+    rel0 = _norm(r0) / scale
+    hist0 = jnp.full(maxiter + 1, jnp.nan).at[0].set(rel0)
+
+    def cond(c):
+        k, _, _, rel, *_ = c
+        return (k < maxiter) & (rel > tol) & jnp.isfinite(rel)
+
+    def body(c):
+        k, x, g, rel, hist, dX, dG = c
+        m = jnp.minimum(k, depth)
+        mask = (jnp.arange(depth) < m).astype(x.dtype)
+        Fm = dG * mask[:, None]
+        H = Fm @ Fm.T + (reg * jnp.sum(g * g) + 1e-300) * jnp.eye(depth)
+        gam = jnp.linalg.solve(H, Fm @ g) * mask
+        x_new = x + beta * g - (gam @ (dX * mask[:, None]) + beta * (gam @ Fm))
+        r = F(x_new.reshape(Y0.shape))
+        g_new = -Pinv(r).reshape(-1)
+        dX = jnp.roll(dX, 1, 0).at[0].set(x_new - x)
+        dG = jnp.roll(dG, 1, 0).at[0].set(g_new - g)
+        rel_new = _norm(r) / scale
+        return k + 1, x_new, g_new, rel_new, hist.at[k + 1].set(rel_new), dX, dG
+
+    k, x, _, _, hist, _, _ = jax.lax.while_loop(
+        cond, body, (0, Y0.reshape(-1), g0, rel0, hist0, dX, dG))
+    return x.reshape(Y0.shape), (hist, k, k + 1)
+
+
+def _tangent_solve(Pinv, PinvT, tol):
+    """Linear solves with the converged Jacobian (eq. 14.6): GMRES preconditioned by
+    ``P^-1`` forward and by ``P^-T`` for the transpose (reverse mode)."""
+
+    def solve_with(Minv):
+        def solve(mv, b):
+            w, _ = gmres(lambda v: mv(Minv(v)), b, tol=tol, restart=40, maxiter=5,
+                         solve_method="incremental")
+            return Minv(w)
+        return solve
+
+    def tangent_solve(g, y):
+        return jax.lax.custom_linear_solve(g, y, solve=solve_with(Pinv),
+                                           transpose_solve=solve_with(PinvT))
+
+    return tangent_solve
+
+
+def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol=1e-11):
+    """Periodic free wake of ``case``: ``(Y[M, Nu, 3], report)`` with report a dict of
+    ``history`` (relative residual per iteration, NaN-padded), ``iterations``,
+    ``evaluations`` (residual evaluations) and ``residual`` (the final relative residual).
+
+    Differentiable (forward and reverse) with respect to every float leaf of ``case`` by
+    the implicit function theorem (eq. 14.6), never through the iterations. ``Y0`` defaults
+    to the prescribed wake (eq. 6.1); ``method`` "newton" (Newton-Krylov) or "anderson"."""
+    if Y0 is None:
+        Y0 = prescribed_start(case)
+    Pinv, PinvT = precondition(case)
+    scale = jax.lax.stop_gradient(residual_scale(case, Y0))
+
+    def F(Y):
+        return residual(case, Y)
+
+    def solver(f, y0):
+        if method == "newton":
+            return newton_krylov(f, y0, Pinv, scale, tol, maxiter)
+        return anderson(f, y0, Pinv, scale, tol, maxiter)
+
+    Y, (hist, k, nev) = jax.lax.custom_root(F, Y0, solver, _tangent_solve(Pinv, PinvT,
+                                                                        linear_tol),
+                                            has_aux=True)
+    rel = jnp.take(hist, k)
+    return Y, dict(history=hist, iterations=k, evaluations=nev, residual=rel)
+
+
+@partial(jax.jit, static_argnames=("method", "maxiter"))
+def solve_case_free(case, Y0=None, method="newton", tol=1e-10, maxiter=15):
+    """The periodic free wake and the solution on it: ``(Solution, report)`` (jit-able,
+    differentiable). See :func:`solve_wake`."""
+    from .uvlm import solve_case
+
+    Y, rep = solve_wake(case, Y0, method, tol, maxiter)
+    times = harmonic.instance_times(case.harmonics, case.omega)
+    return solve_case(case, wake=full_nodes(case, times, Y)), rep

@@ -163,15 +163,24 @@ def solve(case, name="case", validate=True) -> Results:
     t1 = time.perf_counter()
     sol = jax.block_until_ready(fn(case))
     t_solve = time.perf_counter() - t1
-    finite_or_raise("circulation", sol.gamma)
-    finite_or_raise("forces", sol.force)
-    extra = {}
-    if case.rotor is not None:
-        v = float(np.linalg.norm(np.asarray(case.flow.velocity)))
-        extra["advance_ratio"] = v / (abs(float(case.omega)) * float(case.rotor.radius))
-    elif case.moving:
-        v = float(np.linalg.norm(np.asarray(case.flow.velocity)))
-        extra["reduced_frequency"] = float(case.omega) * float(case.reference.chord) / (2 * v)
-    res = results_from_solution(case, sol, name, extra=extra)
+    res = checked_results(case, sol, name)
     res.wall_time_s = {"total": time.perf_counter() - t0, "compile": t_compile, "solve": t_solve}
     return res
+
+
+def flow_parameters(case):
+    """Advance ratio (rotors) or reduced frequency (moving wings) for the results."""
+    v = float(np.linalg.norm(np.asarray(case.flow.velocity)))
+    if case.rotor is not None:
+        return {"advance_ratio": v / (abs(float(case.omega)) * float(case.rotor.radius))}
+    if case.moving:
+        return {"reduced_frequency": float(case.omega) * float(case.reference.chord) / (2 * v)}
+    return {}
+
+
+def checked_results(case, sol, name="case", extra=None):
+    """:class:`Results` of a solution, refusing non-finite circulation or forces."""
+    finite_or_raise("circulation", sol.gamma)
+    finite_or_raise("forces", sol.force)
+    return results_from_solution(case, sol, name, extra={**flow_parameters(case),
+                                                         **(extra or {})})

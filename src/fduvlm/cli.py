@@ -35,6 +35,17 @@ def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
             print(f"force-free wake ({ff.method}): objective {ff.objective_initial:.4e} -> "
                   f"{ff.objective_final:.4e} in {ff.iterations} iterations, "
                   f"converged: {ff.converged}")
+    elif meta["wake_model"] == "free":
+        from .freewake import solve_free
+
+        res = solve_free(case, meta["name"], method=meta["solver"], tol=meta["tolerance"],
+                         maxiter=meta["max_iterations"])
+        if not quiet:
+            w = res.extra["wake"]
+            print(f"periodic free wake ({w['solver']}): relative residual "
+                  f"{w['residual_history'][0]:.3e} -> {w['residual']:.3e} in "
+                  f"{w['iterations']} iterations ({w['evaluations']} residual evaluations), "
+                  f"converged: {w['converged']}")
     else:
         res = solve(case, meta["name"])
     out = Path(out_dir)

@@ -40,10 +40,13 @@ MOTION_KEYS = {
 }
 WAKE_KEYS = {"model", "rows", "dt", "steps_per_period", "keep_all", "frame", "families",
              "control_points", "control_points_span", "degree", "knots", "knot_clustering",
-             "regularization", "optimizer", "max_iterations", "origin"}
+             "regularization", "optimizer", "max_iterations", "origin", "harmonics", "solver",
+             "tolerance"}
 FORCE_FREE_KEYS = {"frame", "families", "control_points", "control_points_span", "degree",
                    "knots", "knot_clustering", "regularization", "optimizer", "max_iterations",
-                   "origin"}
+                   "origin", "harmonics"}
+# the periodic free wake of the frequency method (theory sec. 14)
+FREE_KEYS = {"solver", "tolerance", "max_iterations"}
 SOLVER_KEYS = {"method", "harmonics", "core", "core_radius", "memory_budget_mb", "periods",
                "ramp_periods"}
 REFERENCE_KEYS = {"area", "chord", "span", "point", "up"}
@@ -270,10 +273,15 @@ def parse_case(data: dict):
     _check_keys(wake_t, WAKE_KEYS, "wake")
     model = wake_t.get("model", "prescribed")
     check_choice("wake.model", model,
-                 ("prescribed", "free") if marching else ("prescribed", "force-free"))
+                 ("prescribed", "free") if marching else ("prescribed", "force-free", "free"))
+    periodic_free = model == "free" and not marching
     if model != "force-free":
-        for k in FORCE_FREE_KEYS & set(wake_t):
+        for k in (FORCE_FREE_KEYS - (FREE_KEYS if periodic_free else set())) & set(wake_t):
             raise FduvlmInputError(f"wake.{k}", wake_t[k], "only applies to model = 'force-free'")
+    if not periodic_free:
+        for k in (FREE_KEYS - FORCE_FREE_KEYS) & set(wake_t):
+            raise FduvlmInputError(f"wake.{k}", wake_t[k], "only applies to model = 'free' "
+                                   "with method = 'frequency' (the periodic free wake)")
     keep_all = wake_t.get("keep_all", False)
     if not isinstance(keep_all, bool):
         raise FduvlmInputError("wake.keep_all", keep_all, "must be true or false")
@@ -302,6 +310,20 @@ def parse_case(data: dict):
             "ramp_periods": ramp, "keep_all": keep_all}
     if model == "force-free":
         meta.update(_force_free(wake_t, rotor_ref, surfaces, harmonics > 0))
+    if periodic_free:
+        from ..core.freewake import METHODS
+
+        if not moving:
+            raise FduvlmInputError("wake.model", model,
+                                   "the periodic free wake needs a moving case; for a steady "
+                                   "case use [solver] method = 'time-marching'")
+        solver_name = wake_t.get("solver", "newton")
+        check_choice("wake.solver", solver_name, METHODS)
+        tol = _num(wake_t, "tolerance", "wake", 1e-10)
+        if not 0 < tol < 1:
+            raise FduvlmInputError("wake.tolerance", tol, "must be between 0 and 1")
+        meta.update(solver=solver_name, tolerance=tol, max_iterations=_int(
+            wake_t, "max_iterations", "wake", 15 if solver_name == "newton" else 200, 1))
     return case, meta
 
 

@@ -305,15 +305,21 @@ def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol
             return newton_krylov(f, y0, Pinv, scale, tol, maxiter)
         return anderson(f, y0, Pinv, scale, tol, maxiter)
 
-    Y, (hist, k, nev) = jax.lax.custom_root(F, Y0, solver, _tangent_solve(Pinv, PinvT,
-                                                                        linear_tol),
+    def solver_float_aux(f, y0):  # custom_root's tangents of integer aux are not float0
+        y, (hist, k, nev) = solver(f, y0)
+        return y, (hist, jnp.asarray(k, hist.dtype), jnp.asarray(nev, hist.dtype))
+
+    Y, (hist, k, nev) = jax.lax.custom_root(F, Y0, solver_float_aux,
+                                            _tangent_solve(Pinv, PinvT, linear_tol),
                                             has_aux=True)
+    hist, k, nev = (jax.lax.stop_gradient(x) for x in (hist, k, nev))
+    k, nev = k.astype(int), nev.astype(int)
     rel = jnp.take(hist, k)
     return Y, dict(history=hist, iterations=k, evaluations=nev, residual=rel)
 
 
 @partial(jax.jit, static_argnames=("method", "maxiter"))
-def solve_case_free(case, Y0=None, method="newton", tol=1e-10, maxiter=15):
+def solve_case_free(case, Y0=None, tol=1e-10, method="newton", maxiter=15):
     """The periodic free wake and the solution on it: ``(Solution, report)`` (jit-able,
     differentiable). See :func:`solve_wake`."""
     from .uvlm import solve_case

@@ -1,0 +1,83 @@
+"""Periodic free wake at full resolution (theory sec. 14): the user-facing solve.
+
+Adapter only: the residual, the solvers and the implicit-function derivatives are in
+:mod:`fduvlm.core.freewake`. :func:`solve_free` validates, compiles (cached per case
+structure), solves and reports -- iterations, the relative residual history, converged or not,
+wall time -- in ``Results.extra["wake"]``; a solve that stops short says so (a warning and
+``converged = False``), and a non-finite residual is an error.
+
+For ``jax.grad`` / ``jax.jvp`` use :func:`fduvlm.core.freewake.solve_case_free` directly.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import jax
+import numpy as np
+
+from ._compile import compiled
+from .core.freewake import METHODS, solve_case_free
+from .errors import FduvlmInputError, check_choice, check_int
+
+__all__ = ["solve_free", "METHODS"]
+
+
+def _check_tol(tol):
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (0 < tol < 1):
+        raise FduvlmInputError("wake.tolerance", tol,
+                               "must be a number between 0 and 1 (relative residual)")
+    return float(tol)
+
+
+def solve_free(case, name="case", method="newton", tol=1e-10, maxiter=None, start=None,
+               validate=True, warn=True):
+    """Solve ``case`` with its periodic free wake (eq. 14.1) and return
+    :class:`~fduvlm.api.Results` whose ``extra["wake"]`` holds ``model``, ``method``,
+    ``iterations``, ``evaluations``, ``residual_history``, ``residual``, ``converged``,
+    ``tolerance`` and ``wall_time_s``.
+
+    ``method``: "newton" (Newton-Krylov, default: 5-6 iterations to 1e-10 on the test cases)
+    or "anderson" (Anderson-accelerated relaxation); ``tol``: relative residual (eq. 14.3);
+    ``maxiter``: iterations (default 15 for Newton, 200 for Anderson); ``start``: initial
+    unknown rows ``[M, Nu, 3]`` (default: the prescribed wake)."""
+    from .api import check_case, checked_results
+
+    t0 = time.perf_counter()
+    check_choice("wake.solver", method, METHODS)
+    tol = _check_tol(tol)
+    maxiter = check_int("wake.max_iterations",
+                        maxiter if maxiter is not None else (15 if method == "newton" else 200),
+                        1)
+    if validate:
+        check_case(case)
+    if not case.moving:
+        raise FduvlmInputError("wake.model", "free",
+                               "the periodic free wake needs a periodic motion (omega); for a "
+                               "steady case use the time-marching free wake")
+    fn, t_compile = compiled(solve_case_free, (case, start, tol),
+                             dict(method=method, maxiter=maxiter))
+    t1 = time.perf_counter()
+    sol, rep = jax.block_until_ready(fn(case, start, tol))
+    t_solve = time.perf_counter() - t1
+    hist = np.asarray(rep["history"])
+    k = int(rep["iterations"])
+    hist = hist[:k + 1]
+    final = float(rep["residual"])
+    if not np.all(np.isfinite(hist)) or not np.isfinite(final):
+        raise FloatingPointError(
+            f"periodic free wake: the residual became non-finite after {k} iterations "
+            f"(history {hist.tolist()}); the wake passes through a vortex core -- increase "
+            "the vortex core ([solver] core) or refine dt")
+    converged = final <= tol
+    if not converged and warn:
+        warnings.warn(f"periodic free wake ({method}) did not converge in {k} iterations: "
+                      f"relative residual {final:.3e} > {tol:.1e}", stacklevel=2)
+    report = {"model": "free", "method": "frequency", "solver": method, "iterations": k,
+              "evaluations": int(rep["evaluations"]), "residual_history": hist.tolist(),
+              "residual": final, "tolerance": tol, "converged": bool(converged),
+              "wall_time_s": t_solve}
+    res = checked_results(case, sol, name, extra={"wake": report})
+    res.wall_time_s = {"total": time.perf_counter() - t0, "compile": t_compile, "solve": t_solve}
+    return res

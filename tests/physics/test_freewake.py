@@ -1,0 +1,195 @@
+"""Periodic free wake solved as a root (theory sec. 14): exact equivalence with the free-wake
+march at M = T/dt, Newton's quadratic convergence, Anderson relaxation to the same root,
+implicit-function gradients against central differences, reports that never hide a failure."""
+
+import dataclasses
+import json
+import math
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import fduvlm as f
+from fduvlm.cases import plunging_wing_case, rotor_case
+from fduvlm.core import freewake as fw
+from fduvlm.freewake import solve_free
+from fduvlm.reference import march_results
+
+M = 9  # instances = steps per period: the trigonometric shift is the exact next instance
+
+
+def _wing():
+    return plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5, nc=2, ns=4,
+                              harmonics=4, rows=18, dt=2 * math.pi / M, alpha=0.08)
+
+
+def _rotor():
+    return rotor_case(radius=1.0, chord=0.15, blades=2, pitch=0.25, omega=10.0,
+                      advance_ratio=0.1, nc=1, ns=4, harmonics=4, rows=18,
+                      dt=2 * math.pi / 10 / M)
+
+
+def _first_harmonic(res, name):
+    four = np.asarray(res.fourier[name])
+    return four[1] + 1j * four[2]
+
+
+def _assert_equals_free_march(case, coeff):
+    free = solve_free(case)
+    w = free.extra["wake"]
+    assert w["converged"] and w["residual"] <= 1e-10 and w["iterations"] <= 15, w
+    march, mr = march_results(case, periods=40, wake="free", progress=False)
+    g = mr.gamma
+    # the march has reached its periodic state
+    assert np.abs(g[-M:] - g[-2 * M:-M]).max() <= 1e-12 * np.abs(g).max()
+    for a, b in zip(free.wake_nodes, march.wake_nodes, strict=True):
+        assert np.abs(a - b).max() <= 1e-8 * np.abs(b).max()
+    te = np.abs(free.gamma_te - march.gamma_te).max() / np.abs(march.gamma_te).max()
+    assert te <= 1e-8, te
+    m_free, m_march = free.mean[coeff], march.mean[coeff]
+    assert abs(m_free - m_march) <= 1e-8 * abs(m_march), (m_free, m_march)
+    h_free, h_march = _first_harmonic(free, coeff), _first_harmonic(march, coeff)
+    assert abs(h_free - h_march) <= 1e-8 * max(abs(h_march), abs(m_march))
+    # and the free wake is not the prescribed one: the check above has something to check
+    pres = f.solve(case)
+    assert abs(pres.mean[coeff] - m_march) > 1e-4 * abs(m_march)
+    return free
+
+
+@pytest.mark.slow
+def test_periodic_free_wake_equals_free_march_plunging_wing():
+    free = _assert_equals_free_march(_wing(), "CL")
+    hist = np.asarray(free.extra["wake"]["residual_history"])
+    print("Newton relative residuals (plunging wing):", hist)
+    # quadratic near the root: once below 1e-2, each step at most ~ the square of the last
+    # (round-off, ~1e-15, excluded)
+    pairs = [(a, b) for a, b in zip(hist[:-1], hist[1:], strict=True) if a < 1e-2 and b > 1e-13]
+    assert pairs and all(b <= 10 * a**2 for a, b in pairs), hist
+
+
+@pytest.mark.slow
+def test_periodic_free_wake_equals_free_march_climbing_rotor():
+    free = _assert_equals_free_march(_rotor(), "CT")
+    print("Newton relative residuals (rotor):", free.extra["wake"]["residual_history"])
+    # the wake of a 2-blade rotor in climb contracts: tip trailer inside the tip after
+    # one revolution, as in the march
+    tip = free.wake_nodes[0][0, M, -1]
+    assert np.hypot(tip[0], tip[1]) < 0.99
+
+
+@pytest.mark.slow
+def test_anderson_relaxation_reaches_the_newton_root():
+    case = _wing()
+    a = solve_free(case, method="anderson", maxiter=60)
+    n = solve_free(case)
+    wa = a.extra["wake"]
+    assert wa["converged"] and wa["iterations"] > n.extra["wake"]["iterations"]
+    for x, y in zip(a.wake_nodes, n.wake_nodes, strict=True):
+        assert np.abs(x - y).max() <= 1e-8 * np.abs(y).max()
+    # a tolerance it cannot reach: stops, says so, returns finite numbers
+    with pytest.warns(UserWarning, match="did not converge"):
+        b = solve_free(case, method="anderson", maxiter=60, tol=1e-300)
+    wb = b.extra["wake"]
+    assert not wb["converged"] and np.isfinite(wb["residual"]) and wb["iterations"] == 60
+
+
+def test_unreachable_tolerance_and_non_finite_start_are_reported():
+    case = _wing()
+    with pytest.warns(UserWarning, match="did not converge"):
+        r = solve_free(case, tol=1e-300)
+    w = r.extra["wake"]
+    assert not w["converged"] and np.isfinite(w["residual"]) and w["residual"] < 1e-12
+    assert all(np.isfinite(w["residual_history"]))
+    bad = jnp.full_like(fw.prescribed_start(case), jnp.nan)
+    with pytest.raises(FloatingPointError, match="non-finite"):
+        solve_free(case, start=bad)
+    with pytest.raises(f.FduvlmInputError, match="wake.solver"):
+        solve_free(case, method="picard")
+    with pytest.raises(f.FduvlmInputError, match="wake.tolerance"):
+        solve_free(case, tol=0.0)
+    from fduvlm.cases import steady_wing_case
+
+    with pytest.raises(f.FduvlmInputError, match="wake.model"):
+        solve_free(steady_wing_case(nc=1, ns=2))
+
+
+def _fd_check(fun, p, h):
+    g = np.asarray(jax.grad(fun)(jnp.asarray(p)))
+    for i in range(len(p)):
+        e = np.zeros(len(p))
+        e[i] = h[i]
+        fd = (float(fun(jnp.asarray(p + e))) - float(fun(jnp.asarray(p - e)))) / (2 * h[i])
+        assert abs(g[i] - fd) <= 1e-6 * abs(fd), (i, g[i], fd)
+    return g
+
+
+@pytest.mark.slow
+def test_free_wake_gradients_match_central_differences():
+    # rotor: mean CT w.r.t. blade pitch (geometry leaf) and climb speed (flow leaf)
+    rotor = _rotor()
+
+    def ct(p):
+        surfs = tuple(dataclasses.replace(s, geometry=dataclasses.replace(s.geometry, pitch=p[0]))
+                      for s in rotor.surfaces)
+        c = rotor.replace(surfaces=surfs, flow=f.Flow((0.0, 0.0, -p[1]), rotor.flow.density))
+        return fw.solve_case_free(c)[0].mean["CT"]
+
+    g = _fd_check(ct, np.array([0.25, 1.0]), [1e-5, 1e-4])
+    assert g[0] > 0 and g[1] < 0  # more pitch, more thrust; faster climb, less
+    # wing: mean CD w.r.t. plunge amplitude (motion leaf) and span (geometry leaf)
+    wing = _wing()
+
+    def cd(p):
+        s = wing.surfaces[0]
+        s = dataclasses.replace(s, geometry=dataclasses.replace(s.geometry, span=p[1]),
+                                motion=f.Plunge(p[0]))
+        return fw.solve_case_free(wing.replace(surfaces=(s,)))[0].mean["CD"]
+
+    _fd_check(cd, np.array([0.25, 4.0]), [1e-5, 1e-4])
+
+
+@pytest.mark.slow
+def test_case_file_free_wake_writes_the_wake_report(tmp_path):
+    from fduvlm.cli import main
+
+    toml = tmp_path / "free.toml"
+    toml.write_text("""
+name = "free_plunge"
+[flow]
+velocity = [1.0, 0.0, 0.0]
+density = 1.225
+[surface]
+kind = "wing"
+span = 4.0
+chord = 1.0
+alpha_deg = 4.0
+panels_chordwise = 2
+panels_spanwise = 4
+[motion]
+kind = "plunge"
+amplitude = 0.25
+omega = 1.0
+[solver]
+harmonics = 4
+[wake]
+model = "free"
+rows = 18
+steps_per_period = 9
+""")
+    assert main(["run", str(toml), "-o", str(tmp_path / "out"), "--no-vtk", "--no-plots"]) == 0
+    data = json.loads((tmp_path / "out" / "results.json").read_text())
+    w = data["wake"]
+    for k in ("model", "method", "iterations", "residual_history", "converged",
+              "wall_time_s"):
+        assert k in w
+    assert w["model"] == "free" and w["method"] == "frequency" and w["converged"]
+    assert w["residual_history"][-1] <= 1e-10
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        bad = toml.read_text().replace('model = "free"', 'model = "prescribed"\nsolver = "newton"')
+        toml.write_text(bad)
+        assert main(["run", str(toml), "-o", str(tmp_path / "o2"), "--no-vtk",
+                     "--no-plots"]) == 2

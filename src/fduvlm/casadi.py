@@ -105,15 +105,33 @@ def _outputs(sol, names):
     return jnp.concatenate(out)
 
 
-def coefficient_function(case, parameters, outputs=("CL_mean",), name="fduvlm"):
+def coefficient_function(case, parameters, outputs=("CL_mean",), name="fduvlm",
+                         wake="prescribed", wake_options=None):
     """The solve of ``case`` as a casadi Function ``f(p) -> y``.
+
+    ``wake``: "prescribed" (the case's own wake) or "free" (the periodic free wake of theory
+    sec. 14, solved at every evaluation; derivatives by the implicit function theorem, 14.6;
+    ``wake_options``: ``tol``, ``method``, ``maxiter`` of
+    :func:`fduvlm.core.freewake.solve_case_free`).
 
     ``p``: the design parameters concatenated in order (sizes from their shapes);
     ``y``: the requested outputs concatenated in order ("X_mean" is one value, "X" the 2N+1
     instance values). Returns ``(function, p0, layout)`` with ``p0`` the case's current
     parameter values and ``layout`` the ``(name, size)`` of every output block.
     """
+    from .errors import check_choice
+
     case.validate()
+    check_choice("wake", wake, ("prescribed", "free"))
+    if wake == "free":
+        from .core.freewake import solve_case_free
+
+        opts = dict(wake_options or {})
+
+        def solver(c):
+            return solve_case_free(c, **opts)[0]
+    else:
+        solver = solve_case
     params = tuple(parameters)
     p0 = [np.asarray(v, dtype=float).reshape(-1) for v in _params.check(case, params)]
     sizes = [v.size for v in p0]
@@ -121,7 +139,7 @@ def coefficient_function(case, parameters, outputs=("CL_mean",), name="fduvlm"):
 
     def fn(x):
         vals = [x[cuts[i]:cuts[i + 1]] for i in range(len(params))]
-        return _outputs(solve_case(_params.apply(case, params, vals)), outputs)
+        return _outputs(solver(_params.apply(case, params, vals)), outputs)
 
     x0 = jnp.asarray(np.concatenate(p0) if p0 else np.zeros(0))
     y0 = jax.eval_shape(fn, x0)

@@ -39,7 +39,7 @@ def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
         from .freewake import solve_free
 
         res = solve_free(case, meta["name"], method=meta["solver"], tol=meta["tolerance"],
-                         maxiter=meta["max_iterations"])
+                         maxiter=meta["max_iterations"], far_rows=meta["far_rows"])
         if not quiet:
             w = res.extra["wake"]
             print(f"periodic free wake ({w['solver']}): relative residual "

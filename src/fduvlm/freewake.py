@@ -31,8 +31,8 @@ def _check_tol(tol):
     return float(tol)
 
 
-def solve_free(case, name="case", method="newton", tol=1e-10, maxiter=None, start=None,
-               validate=True, warn=True):
+def solve_free(case, name="case", method="anderson", tol=1e-10, maxiter=None, start=None,
+               far_rows=0, validate=True, warn=True):
     """Solve ``case`` with its periodic free wake (eq. 14.1) and return
     :class:`~fduvlm.api.Results` whose ``extra["wake"]`` holds ``model``, ``method``,
     ``iterations``, ``evaluations``, ``residual_history``, ``residual``, ``converged``,
@@ -41,7 +41,9 @@ def solve_free(case, name="case", method="newton", tol=1e-10, maxiter=None, star
     ``method``: "newton" (Newton-Krylov, default: 5-6 iterations to 1e-10 on the test cases)
     or "anderson" (Anderson-accelerated relaxation); ``tol``: relative residual (eq. 14.3);
     ``maxiter``: iterations (default 15 for Newton, 200 for Anderson); ``start``: initial
-    unknown rows ``[M, Nu, 3]`` (default: the prescribed wake)."""
+    unknown rows ``[M, Nu, 3]`` (default: :func:`~fduvlm.core.freewake.momentum_start`);
+    ``far_rows``: rows of far wake beyond the free ones (eq. 14.9; needed in hover and slow
+    climb, where the truncated wake starves the disk of inflow; 0: the march's wake)."""
     from .api import check_case, checked_results
 
     t0 = time.perf_counter()
@@ -56,8 +58,9 @@ def solve_free(case, name="case", method="newton", tol=1e-10, maxiter=None, star
         raise FduvlmInputError("wake.model", "free",
                                "the periodic free wake needs a periodic motion (omega); for a "
                                "steady case use the time-marching free wake")
+    far_rows = check_int("wake.far_rows", far_rows, 0)
     fn, t_compile = compiled(solve_case_free, (case, start, tol),
-                             dict(method=method, maxiter=maxiter))
+                             dict(method=method, maxiter=maxiter, far_rows=far_rows))
     t1 = time.perf_counter()
     sol, rep = jax.block_until_ready(fn(case, start, tol))
     t_solve = time.perf_counter() - t1
@@ -77,7 +80,10 @@ def solve_free(case, name="case", method="newton", tol=1e-10, maxiter=None, star
     report = {"model": "free", "method": "frequency", "solver": method, "iterations": k,
               "evaluations": int(rep["evaluations"]), "residual_history": hist.tolist(),
               "residual": final, "tolerance": tol, "converged": bool(converged),
+              "free_rows": case.wake_rows, "far_rows": far_rows,
               "wall_time_s": t_solve}
-    res = checked_results(case, sol, name, extra={"wake": report})
+    from .core.freewake import extended
+
+    res = checked_results(extended(case, far_rows), sol, name, extra={"wake": report})
     res.wall_time_s = {"total": time.perf_counter() - t0, "compile": t_compile, "solve": t_solve}
     return res

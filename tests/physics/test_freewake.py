@@ -37,10 +37,11 @@ def _first_harmonic(res, name):
     return four[1] + 1j * four[2]
 
 
-def _assert_equals_free_march(case, coeff):
-    free = solve_free(case)
+def _assert_equals_free_march(case, coeff, method):
+    free = solve_free(case, method=method)
     w = free.extra["wake"]
-    assert w["converged"] and w["residual"] <= 1e-10 and w["iterations"] <= 15, w
+    assert w["converged"] and w["residual"] <= 1e-10, w
+    assert w["iterations"] <= (15 if method == "newton" else 200), w
     march, mr = march_results(case, periods=40, wake="free", progress=False)
     g = mr.gamma
     # the march has reached its periodic state
@@ -61,7 +62,7 @@ def _assert_equals_free_march(case, coeff):
 
 @pytest.mark.slow
 def test_periodic_free_wake_equals_free_march_plunging_wing():
-    free = _assert_equals_free_march(_wing(), "CL")
+    free = _assert_equals_free_march(_wing(), "CL", "newton")
     hist = np.asarray(free.extra["wake"]["residual_history"])
     print("Newton relative residuals (plunging wing):", hist)
     # quadratic near the root: once below 1e-2, each step at most ~ the square of the last
@@ -72,8 +73,8 @@ def test_periodic_free_wake_equals_free_march_plunging_wing():
 
 @pytest.mark.slow
 def test_periodic_free_wake_equals_free_march_climbing_rotor():
-    free = _assert_equals_free_march(_rotor(), "CT")
-    print("Newton relative residuals (rotor):", free.extra["wake"]["residual_history"])
+    free = _assert_equals_free_march(_rotor(), "CT", "anderson")
+    print("Anderson relative residuals (rotor):", free.extra["wake"]["residual_history"])
     # the wake of a 2-blade rotor in climb contracts: tip trailer inside the tip after
     # one revolution, as in the march
     tip = free.wake_nodes[0][0, M, -1]
@@ -84,7 +85,7 @@ def test_periodic_free_wake_equals_free_march_climbing_rotor():
 def test_anderson_relaxation_reaches_the_newton_root():
     case = _wing()
     a = solve_free(case, method="anderson", maxiter=60)
-    n = solve_free(case)
+    n = solve_free(case, method="newton")
     wa = a.extra["wake"]
     assert wa["converged"] and wa["iterations"] > n.extra["wake"]["iterations"]
     for x, y in zip(a.wake_nodes, n.wake_nodes, strict=True):
@@ -99,13 +100,13 @@ def test_anderson_relaxation_reaches_the_newton_root():
 def test_unreachable_tolerance_and_non_finite_start_are_reported():
     case = _wing()
     with pytest.warns(UserWarning, match="did not converge"):
-        r = solve_free(case, tol=1e-300)
+        r = solve_free(case, tol=1e-300, method="newton")
     w = r.extra["wake"]
     assert not w["converged"] and np.isfinite(w["residual"]) and w["residual"] < 1e-12
     assert all(np.isfinite(w["residual_history"]))
     bad = jnp.full_like(fw.prescribed_start(case), jnp.nan)
     with pytest.raises(FloatingPointError, match="non-finite"):
-        solve_free(case, start=bad)
+        solve_free(case, start=bad, method="newton")
     with pytest.raises(f.FduvlmInputError, match="wake.solver"):
         solve_free(case, method="picard")
     with pytest.raises(f.FduvlmInputError, match="wake.tolerance"):
@@ -193,3 +194,16 @@ steps_per_period = 9
         toml.write_text(bad)
         assert main(["run", str(toml), "-o", str(tmp_path / "o2"), "--no-vtk",
                      "--no-plots"]) == 2
+
+
+@pytest.mark.slow
+def test_far_wake_stands_in_for_the_missing_rows():
+    """Eq. 14.9: 18 free rows + 18 far-wake rows give the thrust of 36 free rows (measured
+    0.1%), where the truncated 18-row wake is 2.6% high."""
+    base = _rotor()
+    short = solve_free(base).mean["CT"]
+    far = solve_free(base, far_rows=18)
+    long_ = solve_free(base.replace(wake_rows=36)).mean["CT"]
+    assert far.extra["wake"]["converged"] and far.extra["wake"]["far_rows"] == 18
+    assert far.wake_rows == 36 and far.wake_nodes[0].shape[1] == 37
+    assert abs(far.mean["CT"] - long_) < 0.1 * abs(short - long_), (short, far.mean["CT"], long_)

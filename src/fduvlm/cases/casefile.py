@@ -41,12 +41,12 @@ MOTION_KEYS = {
 WAKE_KEYS = {"model", "rows", "dt", "steps_per_period", "keep_all", "frame", "families",
              "control_points", "control_points_span", "degree", "knots", "knot_clustering",
              "regularization", "optimizer", "max_iterations", "origin", "harmonics", "solver",
-             "tolerance"}
+             "tolerance", "far_rows"}
 FORCE_FREE_KEYS = {"frame", "families", "control_points", "control_points_span", "degree",
                    "knots", "knot_clustering", "regularization", "optimizer", "max_iterations",
                    "origin", "harmonics"}
 # the periodic free wake of the frequency method (theory sec. 14)
-FREE_KEYS = {"solver", "tolerance", "max_iterations"}
+FREE_KEYS = {"solver", "tolerance", "max_iterations", "far_rows"}
 SOLVER_KEYS = {"method", "harmonics", "core", "core_radius", "memory_budget_mb", "periods",
                "ramp_periods"}
 REFERENCE_KEYS = {"area", "chord", "span", "point", "up"}
@@ -323,7 +323,8 @@ def parse_case(data: dict):
         if not 0 < tol < 1:
             raise FduvlmInputError("wake.tolerance", tol, "must be between 0 and 1")
         meta.update(solver=solver_name, tolerance=tol, max_iterations=_int(
-            wake_t, "max_iterations", "wake", 15 if solver_name == "newton" else 200, 1))
+            wake_t, "max_iterations", "wake", 15 if solver_name == "newton" else 200, 1),
+            far_rows=_int(wake_t, "far_rows", "wake", 0, 0))
     return case, meta
 
 

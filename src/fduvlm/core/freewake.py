@@ -89,6 +89,74 @@ def prescribed_start(case):
     return unknowns(case, X)
 
 
+def _rotor_axes(case):
+    e = jnp.asarray(case.rotor.axis, dtype=float)
+    return jnp.asarray(case.rotor.hub, dtype=float), e / jnp.linalg.norm(e)
+
+
+def momentum_wake(case, v_i):
+    """A rotor's wake convected by actuator-disk momentum theory (eq. 14.8): the prescribed
+    wake (6.1) displaced along ``-axis`` by the induced inflow of a uniformly loaded disk,
+    ``v(z) = v_i (1 + z / sqrt(R^2 + z^2))`` at depth z below the disk (``v_i`` at the disk,
+    ``2 v_i`` far), and contracted radially by mass conservation in each stream tube,
+    ``r / r_0 = sqrt((V_c + v_i) / (V_c + v(z)))``. Nodes ``[M, Nw, 3]``."""
+    times = harmonic.instance_times(case.harmonics, case.omega)
+    o, e = _rotor_axes(case)
+    R = case.rotor.radius
+    v_c = jnp.maximum(-jnp.dot(jnp.asarray(case.flow.velocity, dtype=float), e), 0.0)
+    v_i = jnp.maximum(v_i, 0.0)
+    n_sub = 8  # sub-steps of the depth ODE dz/ds = V_c + v(z) per wake row
+
+    def step(z, _):
+        def sub(zz, _):
+            return zz + case.dt / n_sub * (v_c + v_i * (1 + zz / jnp.sqrt(R**2 + zz**2))), None
+        z1, _ = jax.lax.scan(sub, z, None, length=n_sub)
+        return z1, z1
+
+    _, z = jax.lax.scan(step, jnp.asarray(0.0), None, length=case.wake_rows)
+    z = jnp.concatenate([jnp.zeros(1), z])  # [nw+1]
+    eta_dt = jnp.arange(case.wake_rows + 1) * case.dt
+    z_ind = z - v_c * eta_dt  # the freestream part is already in the prescribed wake
+    v_z = v_i * (1 + z / jnp.sqrt(R**2 + z**2))
+    kappa = jnp.sqrt((v_c + v_i) / jnp.maximum(v_c + v_z, 1e-300))
+    kappa = jnp.where(v_c + v_i > 0, kappa, 1.0)
+    out = []
+    for s in case.surfaces:
+        q = prescribed_wake(s, times, case.dt, case.wake_rows, case.omega,
+                            case.flow.velocity) - o  # [M, nw+1, ns+1, 3]
+        a = jnp.sum(q * e, -1, keepdims=True)
+        perp = q - a * e
+        x = o + kappa[None, :, None, None] * perp + (a - z_ind[None, :, None, None]) * e
+        out.append(x.reshape(times.shape[0], -1, 3))
+    return jnp.concatenate(out, axis=1)
+
+
+def momentum_start(case, iterations=4, far_rows=0):
+    """Initial guess for a rotor (eq. 14.8): :func:`momentum_wake` with ``v_i`` iterated on
+    the thrust that the harmonic solve gives on it, ``v_i = -V_c/2 + sqrt(V_c^2/4 +
+    CT (Omega R)^2 / 2)``, from the prescribed wake's CT. Wings: the prescribed wake."""
+    from .uvlm import solve_case
+
+    if case.rotor is None:
+        return prescribed_start(case)
+    _, e = _rotor_axes(case)
+    v_c = jnp.maximum(-jnp.dot(jnp.asarray(case.flow.velocity, dtype=float), e), 0.0)
+    tip2 = (case.omega * case.rotor.radius) ** 2
+
+    def v_of(ct):
+        return -0.5 * v_c + jnp.sqrt(0.25 * v_c**2 + jnp.maximum(ct, 0.0) * tip2 / 2)
+
+    ce = extended(case, far_rows)  # the start's thrust with the far wake's rows too
+
+    def body(_, v_i):
+        return v_of(solve_case(ce, wake=momentum_wake(ce, v_i)).mean["CT"])
+
+    v0 = v_of(solve_case(ce).mean["CT"])
+    v_i = jax.lax.fori_loop(0, iterations, body, v0)
+    X = momentum_wake(case, v_i)
+    return jax.lax.stop_gradient(unknowns(case, X))
+
+
 def shift_matrices(case):
     """``S[i, m]``: interpolation weights of ``x(t_i + dt)`` from the instances (eq. 2.5), and
     its inverse, the weights of ``x(t_i - dt)`` (eq. 14.2: a rotation of every harmonic)."""
@@ -101,27 +169,60 @@ def shift_matrices(case):
 # --- residual (eq. 14.1) -------------------------------------------------------------------
 
 
-def state(case, Y):
+def extended(case, far_rows):
+    """The case with its wake rows extended by ``far_rows`` (the far wake, eq. 14.9)."""
+    return case if far_rows == 0 else case.replace(wake_rows=case.wake_rows + far_rows)
+
+
+def extended_nodes(case, X, far_rows):
+    """Free wake nodes ``X[M, Nw, 3]`` followed, per surface, by ``far_rows`` rows of the far
+    wake (eq. 14.9): node row nw + j at t_i is where row nw was j steps earlier, translated
+    rigidly at the last free row's mean convection velocity
+    ``u = mean_{i,s} (X_i[nw] - X(t_i - dt)[nw-1]) / dt`` (at the root: the mean fluid
+    velocity of row nw - 1), ``X_i[nw + j] = X(t_i - j dt)[nw] + j dt u``."""
+    if far_rows == 0:
+        return X
+    top = case_topology(case)
+    times = harmonic.instance_times(case.harmonics, case.omega)
+    M, dt = X.shape[0], case.dt
+    j = jnp.arange(1, far_rows + 1)
+    Wj = harmonic.interpolation_weights(times[:, None] - j[None, :] * dt, case.harmonics,
+                                        case.omega)  # [M, nf, M]
+    _, Sinv = shift_matrices(case)
+    parts = []
+    for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True):
+        Xs = X[:, sl].reshape(M, top.nw + 1, ns + 1, 3)
+        last = Xs[:, -1]
+        u = jnp.mean(last - jnp.einsum("im,msk->isk", Sinv, Xs[:, -2]), axis=(0, 1)) / dt
+        far = jnp.einsum("ijm,msk->ijsk", Wj, last) + (j * dt)[None, :, None, None] * u
+        parts.append(jnp.concatenate([Xs, far], axis=1))
+    return _join(parts)
+
+
+def state(case, Y, far_rows=0):
     """Circulation solve and lattice velocity for the wake ``Y``: a dict of the assembled
-    system (see :func:`uvlm.assemble`), ``G``, ``Gw`` and the fluid velocity ``V[M, Nw, 3]``
-    at every wake node (eq. 14.1)."""
+    system (see :func:`uvlm.assemble`, on the wake extended by ``far_rows``, eq. 14.9),
+    ``G``, ``Gw``, the free nodes ``X[M, Nw, 3]`` and the fluid velocity ``V[M, Nw, 3]`` at
+    them (eq. 14.1)."""
     times = harmonic.instance_times(case.harmonics, case.omega)
     X = full_nodes(case, times, Y)
-    s = assemble(case, wake=X)
+    ce = extended(case, far_rows)
+    Xe = extended_nodes(case, X, far_rows)
+    s = assemble(ce, wake=Xe)
     top = s["top"]
     te = jnp.asarray(top.te)
     G = harmonic_solve(s["A"], s["C"], te, s["b"])
     Gw = shed_circulation(s["W"], G, te)
     M = X.shape[0]
-    v = lattice_velocity(case, top, X, s["geo"]["nodes"], X, G, Gw.reshape(M, -1))
-    s.update(G=G, Gw=Gw, V=jnp.asarray(case.flow.velocity, dtype=float) + v, X=X)
+    v = lattice_velocity(ce, top, X, s["geo"]["nodes"], Xe, G, Gw.reshape(M, -1))
+    s.update(G=G, Gw=Gw, V=jnp.asarray(case.flow.velocity, dtype=float) + v, X=X, Xe=Xe)
     return s
 
 
-def residual(case, Y):
+def residual(case, Y, far_rows=0):
     """Periodic convection residual ``R[M, Nu, 3]`` (eq. 14.1), in metres."""
-    s = state(case, Y)
-    top = s["top"]
+    s = state(case, Y, far_rows)
+    top = case_topology(case)
     S, _ = shift_matrices(case)
     Z = s["X"] + case.dt * s["V"]  # where each node is one step later
     Zs = [Z[:, sl].reshape(Z.shape[0], top.nw + 1, ns + 1, 3)[:, :-1]
@@ -222,8 +323,8 @@ def newton_krylov(F, Y0, Pinv, scale, tol, maxiter, krylov=30, max_halvings=6):
         Y_new = jnp.where(ok, Y + a * d, Y)
         r_new = jnp.where(ok, r_new, r)
         rel_new = jnp.where(ok, n_new / scale, rel)
-        return (k + 1, Y_new, r_new, rel_new, hist.at[k + 1].set(n_new / scale),
-                nev + 1 + j + 1, ok)
+        # a rejected step keeps the iterate, and the history records the residual kept
+        return (k + 1, Y_new, r_new, rel_new, hist.at[k + 1].set(rel_new), nev + 1 + j, ok)
 
     k, Y, _, _, hist, nev, _ = jax.lax.while_loop(
         cond, body, (0, Y0, r0, rel0, hist0, 1, jnp.isfinite(rel0)))
@@ -284,21 +385,25 @@ def _tangent_solve(Pinv, PinvT, tol):
     return tangent_solve
 
 
-def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol=1e-11):
+def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol=1e-11,
+               far_rows=0):
     """Periodic free wake of ``case``: ``(Y[M, Nu, 3], report)`` with report a dict of
     ``history`` (relative residual per iteration, NaN-padded), ``iterations``,
     ``evaluations`` (residual evaluations) and ``residual`` (the final relative residual).
 
     Differentiable (forward and reverse) with respect to every float leaf of ``case`` by
     the implicit function theorem (eq. 14.6), never through the iterations. ``Y0`` defaults
-    to the prescribed wake (eq. 6.1); ``method`` "newton" (Newton-Krylov) or "anderson"."""
+    to :func:`momentum_start` (rotors: the momentum-theory wake, eq. 14.8; wings: the
+    prescribed wake, eq. 6.1); ``method`` "newton" (Newton-Krylov) or "anderson";
+    ``far_rows`` rows of far wake beyond the free rows (eq. 14.9; 0: the march's truncated
+    wake)."""
     if Y0 is None:
-        Y0 = prescribed_start(case)
+        Y0 = momentum_start(case, far_rows=far_rows)
     Pinv, PinvT = precondition(case)
     scale = jax.lax.stop_gradient(residual_scale(case, Y0))
 
     def F(Y):
-        return residual(case, Y)
+        return residual(case, Y, far_rows)
 
     def solver(f, y0):
         if method == "newton":
@@ -318,12 +423,14 @@ def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol
     return Y, dict(history=hist, iterations=k, evaluations=nev, residual=rel)
 
 
-@partial(jax.jit, static_argnames=("method", "maxiter"))
-def solve_case_free(case, Y0=None, tol=1e-10, method="newton", maxiter=15):
+@partial(jax.jit, static_argnames=("method", "maxiter", "far_rows"))
+def solve_case_free(case, Y0=None, tol=1e-10, method="anderson", maxiter=200, far_rows=0):
     """The periodic free wake and the solution on it: ``(Solution, report)`` (jit-able,
-    differentiable). See :func:`solve_wake`."""
+    differentiable). The solution's wake holds ``case.wake_rows + far_rows`` rows. See
+    :func:`solve_wake`."""
     from .uvlm import solve_case
 
-    Y, rep = solve_wake(case, Y0, method, tol, maxiter)
+    Y, rep = solve_wake(case, Y0, method, tol, maxiter, far_rows=far_rows)
     times = harmonic.instance_times(case.harmonics, case.omega)
-    return solve_case(case, wake=full_nodes(case, times, Y)), rep
+    X = extended_nodes(case, full_nodes(case, times, Y), far_rows)
+    return solve_case(extended(case, far_rows), wake=X), rep

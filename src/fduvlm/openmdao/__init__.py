@@ -5,11 +5,12 @@
 from ._base import sizes
 from .bound_mesh import BoundMeshComp
 from .circulation import CirculationComp
+from .free_wake import FreeWakeComp
 from .group import UVLMGroup
 from .influence import InfluenceComp
 from .loads import LoadsComp
 from .wake_geometry import WakeGeometryComp
 from .wake_residual import WakeResidualComp
 
-__all__ = ["BoundMeshComp", "CirculationComp", "InfluenceComp", "LoadsComp", "UVLMGroup", "sizes",
-           "WakeGeometryComp", "WakeResidualComp"]
+__all__ = ["BoundMeshComp", "CirculationComp", "FreeWakeComp", "InfluenceComp", "LoadsComp",
+           "UVLMGroup", "sizes", "WakeGeometryComp", "WakeResidualComp"]

@@ -9,6 +9,7 @@ from .. import parameters as _params
 from ._base import shaped
 from .bound_mesh import BoundMeshComp
 from .circulation import CirculationComp
+from .free_wake import FreeWakeComp
 from .influence import InfluenceComp
 from .loads import LoadsComp
 from .wake_geometry import WakeGeometryComp
@@ -21,7 +22,10 @@ class UVLMGroup(om.Group):
     Options: ``case`` (a :class:`fduvlm.Case`; with a ``wake_shape`` whose free families
     become the input ``wake_cp``), ``parameters`` (design parameters, promoted inputs shared
     by every stage), ``force_free`` (add the wake residual stage; default: whenever the case
-    has a wake shape) and ``regularization``. Every variable is promoted by its name; the
+    has a wake shape), ``regularization`` and ``free_wake`` (the periodic free wake of theory
+    sec. 14, :class:`FreeWakeComp`, in place of the wake geometry stage, with
+    ``free_wake_options``: solver, tolerance, max_iterations). Every variable is promoted by
+    its name; the
     linear solver is :class:`om.LinearRunOnce` (the chain is feed-forward and the one
     implicit stage solves its own linear systems directly).
     """
@@ -32,6 +36,9 @@ class UVLMGroup(om.Group):
         self.options.declare("force_free", default=None, types=(bool, type(None)))
         self.options.declare("regularization", default=None, types=(dict, type(None)),
                              recordable=False)
+        self.options.declare("free_wake", default=False, types=bool)
+        self.options.declare("free_wake_options", default=None, types=(dict, type(None)),
+                             recordable=False)
 
     def setup(self):
         case = self.options["case"]
@@ -41,10 +48,18 @@ class UVLMGroup(om.Group):
         ff = self.options["force_free"]
         if ff is None:
             ff = shaped(case)
-        stages = [("bound_mesh", BoundMeshComp, {}), ("wake_geometry", WakeGeometryComp, {}),
+        free = self.options["free_wake"]
+        if free and shaped(case):
+            from ..errors import FduvlmInputError
+
+            raise FduvlmInputError("free_wake", True, "the periodic free wake replaces the "
+                                   "case's wake shape: give a case with wake_shape = None")
+        wake = (("wake_geometry", FreeWakeComp, dict(self.options["free_wake_options"] or {}))
+                if free else ("wake_geometry", WakeGeometryComp, {}))
+        stages = [("bound_mesh", BoundMeshComp, {}), wake,
                   ("influence", InfluenceComp, {}), ("circulation", CirculationComp, {}),
                   ("loads", LoadsComp, {})]
-        if ff:
+        if ff and not free:
             stages.append(("wake_residual", WakeResidualComp,
                            {"regularization": self.options["regularization"]}))
         for name, cls, extra in stages:

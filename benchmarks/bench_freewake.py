@@ -1,0 +1,97 @@
+"""Periodic free wake (theory sec. 14) against the free-wake march: wall time to the same
+periodic CT, side by side in one run.
+
+Case: a 2-blade rotor in slow axial climb (mu = 0.05, pitch 8 deg, 2 x 8 panels per blade),
+M = T/dt = 17 instances, so the periodic free wake is the march's periodic state exactly.
+For wake lengths of 2, 4 and 8 revolutions:
+
+* periodic solve, Anderson relaxation (default) and Newton-Krylov, to a relative residual of
+  1e-10 (and Anderson to 1e-6): compile time, solve time, residual evaluations K (each M
+  instances), Newton's Jacobian-vector products;
+* free march from rest: the per-period mean CT (its raw loads; the blades' flow is steady in
+  the rotating frame at the periodic state, so dG/dt = 0 and the loads equal the spectral ones),
+  the first period after which CT stays within 1e-4 of the periodic solve's, and the time to
+  reach it (per-period time x periods, compile apart), with the number of marching steps.
+
+Run: python benchmarks/bench_freewake.py [revolutions ...]
+"""
+
+import math
+import sys
+import time
+
+import jax
+import numpy as np
+
+import fduvlm as f
+from fduvlm.cases import rotor_case
+from fduvlm.core.loads import coefficients
+from fduvlm.freewake import solve_free
+from fduvlm.reference import march
+
+M = 17
+TOL_CT = 1e-4
+
+
+def case_for(revs):
+    return rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(8.0), omega=10.0,
+                      advance_ratio=0.05, nc=2, ns=8, harmonics=(M - 1) // 2, rows=revs * M,
+                      dt=2 * math.pi / 10.0 / M)
+
+
+def periodic(case, method, tol):
+    r = solve_free(case, method=method, tol=tol, maxiter=15 if method == "newton" else 200,
+                   warn=False)
+    w = r.extra["wake"]
+    return r, w
+
+
+def marched(case, ct_ref, max_periods):
+    t0 = time.perf_counter()
+    mr = march(case, periods=max_periods, wake="free", progress=False)
+    wall = time.perf_counter() - t0
+    ct = np.asarray(coefficients(case, mr.force, mr.moment)["CT"]).reshape(max_periods, M)
+    per = ct.mean(axis=1)
+    err = np.abs(per - ct_ref) / abs(ct_ref)
+    ok = err <= TOL_CT
+    # first period from which it stays within tolerance
+    p_hit = None
+    for p in range(max_periods):
+        if ok[p:].all():
+            p_hit = p + 1
+            break
+    t_run = wall - mr.wall_time_s["compile"]
+    return dict(periods=p_hit, steps=None if p_hit is None else p_hit * M,
+                time=None if p_hit is None else t_run * p_hit / max_periods,
+                compile=mr.wall_time_s["compile"], err_last=float(err[-1]), per=per)
+
+
+def main(revs_list):
+    print(f"2-blade rotor, slow climb, 2 x 8 panels/blade, M = T/dt = {M}")
+    print(f"{'revs':>4} {'rows':>4} | {'method':>9} {'tol':>6} {'K':>4} {'solve s':>8} "
+          f"{'compile s':>9} | {'march periods':>13} {'steps':>5} {'march s':>8} "
+          f"{'ratio':>6} | CT free    CT prescribed")
+    for revs in revs_list:
+        case = case_for(revs)
+        pres = f.solve(case).mean["CT"]
+        runs = []
+        for method, tol in (("anderson", 1e-10), ("anderson", 1e-6), ("newton", 1e-10)):
+            r, w = periodic(case, method, tol)
+            runs.append((method, tol, r, w))
+        ct_ref = runs[0][2].mean["CT"]
+        m = marched(case, ct_ref, max_periods=revs + 14)
+        for method, tol, r, w in runs:
+            ratio = "-" if m["time"] is None else f"{m['time'] / w['wall_time_s']:.2f}"
+            mt = "-" if m["time"] is None else f"{m['time']:.2f}"
+            print(f"{revs:>4} {case.wake_rows:>4} | {method:>9} {tol:6.0e} "
+                  f"{w['evaluations']:>4} {w['wall_time_s']:8.2f} "
+                  f"{r.wall_time_s['compile']:9.2f} | {str(m['periods']):>13} "
+                  f"{str(m['steps']):>5} {mt:>8} {ratio:>6} | {r.mean['CT']:.6e} {pres:.6e}")
+        print(f"     march compile {m['compile']:.2f} s; its last-period CT off the periodic "
+              f"solve by {m['err_last']:.1e}")
+        sys.stdout.flush()
+        jax.clear_caches()
+
+
+if __name__ == "__main__":
+    main([int(a) for a in sys.argv[1:]] or [2, 4, 8])

@@ -1,0 +1,45 @@
+"""Stage 2 (free wake): the periodic free wake as the root of the convection residual
+(theory sec. 14), in place of the prescribed or B-spline wake geometry."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import openmdao.api as om
+
+from ..core.freewake import full_nodes, solve_wake
+from ._base import ExplicitStage, sizes
+
+
+class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
+    """Wake nodes of the converged periodic free wake (eq. 14.1) at every instance.
+
+    Inputs: the design parameters (the trailing-edge history, the circulation and the induced
+    velocities depend on them). Outputs: ``wake_nodes`` [M, Nw, 3] m, the root of eq. 14.1,
+    and ``free_wake_residual`` [1], its final relative residual (eq. 14.3; compare with
+    ``tolerance`` to see whether it converged). Options ``solver`` ("anderson" or "newton"),
+    ``tolerance``, ``max_iterations``. Derivatives by the implicit function theorem (14.6):
+    one GMRES solve per product, never through the iterations.
+    """
+
+    def initialize(self):
+        super().initialize()
+        self.options.declare("solver", default="anderson", values=("anderson", "newton"))
+        self.options.declare("tolerance", default=1e-10, types=float)
+        self.options.declare("max_iterations", default=None, types=(int, type(None)))
+
+    def setup(self):
+        n = sizes(self.case)
+        self.add_parameter_inputs()
+        self.add_output("wake_nodes", shape=(n["M"], n["Nw"], 3), units="m")
+        self.add_output("free_wake_residual", shape=(1,))
+
+    def get_self_statics(self):
+        o = self.options
+        return super().get_self_statics() + (o["solver"], o["tolerance"], o["max_iterations"])
+
+    def compute_primal(self, *params):
+        o = self.options
+        case = self.case_with(params)
+        it = o["max_iterations"] or (15 if o["solver"] == "newton" else 200)
+        Y, rep = solve_wake(case, method=o["solver"], tol=o["tolerance"], maxiter=it)
+        return full_nodes(case, self.times(case), Y), jnp.reshape(rep["residual"], (1,))

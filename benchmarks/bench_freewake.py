@@ -5,9 +5,13 @@ Case: a 2-blade rotor in slow axial climb (mu = 0.05, pitch 8 deg, 2 x 8 panels 
 M = T/dt = 17 instances, so the periodic free wake is the march's periodic state exactly.
 For wake lengths of 2, 4 and 8 revolutions:
 
-* periodic solve, Anderson relaxation (default) and Newton-Krylov, to a relative residual of
-  1e-10 (and Anderson to 1e-6): compile time, solve time, residual evaluations K (each M
-  instances), Newton's Jacobian-vector products;
+* periodic solve from the momentum-theory start (eq. 14.8), Anderson relaxation (default) to
+  a relative residual of 1e-10 and 1e-6, and Newton-Krylov to 1e-10 at the shortest wake:
+  compile time, solve time, residual evaluations K (each M instances; Newton's
+  Jacobian-vector products come on top);
+* the same with N = 2 (M = 5) at the same dt: in axial flight every wake node moves on a
+  circle at the rotor's frequency and the circulation is steady, so the trigonometric shift
+  (14.1) is exact at any N >= 1 and the answer is the march's with 5 instances instead of 17;
 * free march from rest: the per-period mean CT (its raw loads; the blades' flow is steady in
   the rotating frame at the periodic state, so dG/dt = 0 and the loads equal the spectral ones),
   the first period after which CT stays within 1e-4 of the periodic solve's, and the time to
@@ -33,9 +37,9 @@ M = 17
 TOL_CT = 1e-4
 
 
-def case_for(revs):
+def case_for(revs, harmonics=(M - 1) // 2):
     return rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(8.0), omega=10.0,
-                      advance_ratio=0.05, nc=2, ns=8, harmonics=(M - 1) // 2, rows=revs * M,
+                      advance_ratio=0.05, nc=2, ns=8, harmonics=harmonics, rows=revs * M,
                       dt=2 * math.pi / 10.0 / M)
 
 
@@ -68,22 +72,26 @@ def marched(case, ct_ref, max_periods):
 
 def main(revs_list):
     print(f"2-blade rotor, slow climb, 2 x 8 panels/blade, M = T/dt = {M}")
-    print(f"{'revs':>4} {'rows':>4} | {'method':>9} {'tol':>6} {'K':>4} {'solve s':>8} "
+    print(f"{'revs':>4} {'rows':>4} | {'method':>14} {'tol':>6} {'K':>4} {'solve s':>8} "
           f"{'compile s':>9} | {'march periods':>13} {'steps':>5} {'march s':>8} "
           f"{'ratio':>6} | CT free    CT prescribed")
     for revs in revs_list:
         case = case_for(revs)
         pres = f.solve(case).mean["CT"]
         runs = []
-        for method, tol in (("anderson", 1e-10), ("anderson", 1e-6), ("newton", 1e-10)):
-            r, w = periodic(case, method, tol)
-            runs.append((method, tol, r, w))
+        plan = [("anderson", 1e-10, M), ("anderson", 1e-6, M), ("anderson", 1e-10, 5)]
+        if revs == min(revs_list):  # Newton-Krylov costs 5-10x Anderson here: shortest only
+            plan.append(("newton", 1e-10, M))
+        for method, tol, m in plan:
+            c = case if m == M else case_for(revs, (m - 1) // 2)
+            r, w = periodic(c, method, tol)
+            runs.append((f"{method} M={m}", tol, r, w))
         ct_ref = runs[0][2].mean["CT"]
         m = marched(case, ct_ref, max_periods=revs + 14)
         for method, tol, r, w in runs:
             ratio = "-" if m["time"] is None else f"{m['time'] / w['wall_time_s']:.2f}"
             mt = "-" if m["time"] is None else f"{m['time']:.2f}"
-            print(f"{revs:>4} {case.wake_rows:>4} | {method:>9} {tol:6.0e} "
+            print(f"{revs:>4} {case.wake_rows:>4} | {method:>14} {tol:6.0e} "
                   f"{w['evaluations']:>4} {w['wall_time_s']:8.2f} "
                   f"{r.wall_time_s['compile']:9.2f} | {str(m['periods']):>13} "
                   f"{str(m['steps']):>5} {mt:>8} {ratio:>6} | {r.mean['CT']:.6e} {pres:.6e}")

@@ -5,8 +5,10 @@ Span 8 m, chord 2 m, amplitude 1.2 m, freestream 1 m/s along +x (the paper's fra
 panels, cosine spanwise; N = 3; 40 steps per period, a wake of 2 periods (80 rows).
 Compared: the prescribed wake, the paper's z amplitude alone (Dz, 8 control points in eta),
 the default tensor product (8 x 4, all Cartesian families and the shed-phase parts of the
-c families, theory eq. 13.8) and the free-wake marching twin (6 periods; its loads with the
-spectral dG/dt of its last period, theory eq. 12.2a).
+c families, theory eq. 13.8), the periodic free wake solved as a root at full resolution
+(theory sec. 14; N = 3 instances with the trigonometric shift of eq. 14.1) and the free-wake
+marching twin (6 periods; its loads with the spectral dG/dt of its last period, theory eq.
+12.2a).
 
 Run: python examples/plunging_wing.py [--out DIR] [--iterations 40]
 """
@@ -22,6 +24,7 @@ import fduvlm as f
 from fduvlm.cases import plunging_wing_case
 from fduvlm.core.wake import WakeShape
 from fduvlm.forcefree import optimize_wake
+from fduvlm.freewake import solve_free
 from fduvlm.io import write_vtk
 from fduvlm.io.plots import plot_series, plot_wakes
 from fduvlm.reference import march_results
@@ -49,6 +52,8 @@ def main():
         t0 = time.perf_counter()
         ff = optimize_wake(case, shape, method="lbfgs", maxiter=args.iterations)
         runs[label] = (ff, f.solve(ff.case, label), time.perf_counter() - t0)
+    free = solve_free(case, "periodic free wake")
+    fw = free.extra["wake"]
     t0 = time.perf_counter()
     fm, _ = march_results(case, "free-wake marching", periods=6, wake="free")
     t_fm = time.perf_counter() - t0
@@ -64,6 +69,9 @@ def main():
     for label, (ff, r, t) in runs.items():
         print(f"{label:32s} {amp(r):8.4f} {r.mean['CD']:9.5f} {ff.objective_final:10.4e} "
               f"{t:7.2f}")
+    print(f"{'periodic free wake (root)':32s} {amp(free):8.4f} {free.mean['CD']:9.5f} "
+          f"{'':>10} {free.wall_time_s['total']:7.2f}   ({fw['solver']}: {fw['iterations']} "
+          f"iterations, residual {fw['residual']:.1e}, converged {fw['converged']})")
     print(f"{'prescribed marching (6 periods)':32s} {amp(pm):8.4f} {pm.mean['CD']:9.5f}")
     print(f"{'free-wake marching (6 periods)':32s} {amp(fm):8.4f} {fm.mean['CD']:9.5f} "
           f"{'':>10} {t_fm:7.2f}")
@@ -74,6 +82,7 @@ def main():
     for name in ("CL", "CD"):
         series = [("prescribed", tt / T, pres.coefficient(name, tt), "-")]
         series += [(lab, tt / T, r.coefficient(name, tt), "-") for lab, (_, r, _) in runs.items()]
+        series.append(("periodic free wake", tt / T, free.coefficient(name, tt), "-"))
         series.append(("free-wake marching", fm.time / T, fm.coefficients[name], "o"))
         series.append(("prescribed marching", pm.time / T, pm.coefficients[name], "x"))
         plot_series(series, out / f"plunging_{name}.png", name, "t / T",
@@ -84,7 +93,8 @@ def main():
     plot_series([("h(eta) = Dz", eta, np.asarray(vals) * 1.2, "-")], out / "plunging_h.png",
                 "z amplitude h (m)", "eta (rows)", "optimised amplitude (paper fig. 8b)")
     plot_wakes([("prescribed", pres)] + [(k_, v[1]) for k_, v in runs.items()]
-               + [("free-wake marching", fm)], out / "plunging_wakes.png",
+               + [("periodic free wake", free), ("free-wake marching", fm)],
+               out / "plunging_wakes.png",
                title="plunging-wing wake at t = 0 (paper fig. 8a)")
     write_vtk(runs["tensor product 8x4 + phase (default)"][1], out / "vtk")
     print("wrote", out)

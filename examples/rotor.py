@@ -6,7 +6,10 @@ constant pitch would put the retreating blade far past stall); a prescribed star
 2 revolutions at 10 deg per step (72 rows); 2 x 8 panels per blade; N = 2; knots clustered
 toward the trailing edge (u -> u^2). Three wakes are compared: the paper's radial scaling
 alone (8 control points in eta), the default tensor product (8 x 4 in eta and span, radial
-scale + axial drift + swirl), and the free-wake time-marching twin (8 revolutions).
+scale + axial drift + swirl), the periodic free wake solved as a root at full resolution
+(theory sec. 14: in axial flight every node moves on a circle at the rotor frequency, so N = 2
+represents the march's convection exactly) and the free-wake time-marching twin (8
+revolutions).
 
 Run: python examples/rotor.py [--out DIR] [--iterations 40]
 """
@@ -22,6 +25,7 @@ import fduvlm as f
 from fduvlm.cases import rotor_case
 from fduvlm.core.wake import WakeShape
 from fduvlm.forcefree import optimize_wake
+from fduvlm.freewake import solve_free
 from fduvlm.io import write_vtk
 from fduvlm.io.plots import plot_series, plot_wakes
 from fduvlm.reference import march_results
@@ -50,6 +54,8 @@ def main():
         ff = optimize_wake(case, shape, method="lbfgs", maxiter=args.iterations)
         res = f.solve(ff.case, label)
         runs[label] = (ff, res, time.perf_counter() - t0)
+    free = solve_free(case, "periodic free wake")
+    fw = free.extra["wake"]
     t0 = time.perf_counter()
     fm, _ = march_results(case, "free-wake marching", periods=8, wake="free")
     t_fm = time.perf_counter() - t0
@@ -61,6 +67,10 @@ def main():
     for label, (ff, res, t) in runs.items():
         print(f"{label:32s} {res.mean['CT']:10.6f} {ff.objective_final:10.4e} "
               f"{ff.objective_initial / ff.objective_final:7.2f} {t:8.2f}")
+    print(f"{'periodic free wake (root)':32s} {free.mean['CT']:10.6f} {'':>10} {'':>7} "
+          f"{free.wall_time_s['total']:8.2f}   ({fw['solver']}: {fw['iterations']} iterations, "
+          f"residual {fw['residual']:.1e}, converged {fw['converged']}; solve "
+          f"{free.wall_time_s['solve']:.2f} s after compilation)")
     print(f"{'free-wake marching (8 rev)':32s} {fm.mean['CT']:10.6f} {'':>10} {'':>7} "
           f"{t_fm:8.2f}")
 
@@ -68,6 +78,7 @@ def main():
     tt = np.linspace(0, T, 200)
     series = [("prescribed", tt / T, pres.coefficient("CT", tt), "-")]
     series += [(lab, tt / T, r.coefficient("CT", tt), "-") for lab, (_, r, _) in runs.items()]
+    series.append(("periodic free wake", tt / T, free.coefficient("CT", tt), "-"))
     series.append(("free-wake marching", fm.time / T, fm.coefficients["CT"], "o"))
     plot_series(series, out / "rotor_ct.png", "CT", "t / T", "thrust over one revolution "
                 "(paper fig. 7)")
@@ -76,12 +87,15 @@ def main():
     for lab, (_, r, _) in runs.items():
         tip = np.linalg.norm(r.wake_nodes[0][0][:, -1, :2], axis=-1) / R
         series.append((lab, eta, tip, "-"))
+    tip = np.linalg.norm(free.wake_nodes[0][0][:, -1, :2], axis=-1) / R
+    series.append(("periodic free wake", eta, tip, "-"))
     tip = np.linalg.norm(fm.wake_nodes[0][0][:, -1, :2], axis=-1) / R
     series.append(("free-wake marching", eta, tip, "--"))
     plot_series(series, out / "rotor_radius.png", "tip-trailer radius r / R", "eta (rows)",
                 "wake contraction (paper fig. 6b)")
     plot_wakes([("prescribed", pres)] + [(k, v[1]) for k, v in runs.items()]
-               + [("free-wake marching", fm)], out / "rotor_wakes.png",
+               + [("periodic free wake", free), ("free-wake marching", fm)],
+               out / "rotor_wakes.png",
                title="rotor wake at t = 0 (paper fig. 6a)")
     write_vtk(runs["tensor product 8x4 (default)"][1], out / "vtk")
     print("wrote", out)

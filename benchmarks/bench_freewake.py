@@ -17,7 +17,11 @@ For wake lengths of 2, 4 and 8 revolutions:
   the first period after which CT stays within 1e-4 of the periodic solve's, and the time to
   reach it (per-period time x periods, compile apart), with the number of marching steps.
 
-Run: python benchmarks/bench_freewake.py [revolutions ...]
+Gradient (``--gradient``): mean CT of the 4-revolution case at N = 2 differentiated with
+respect to every float leaf of the case at once (reverse mode, implicit function theorem,
+eq. 14.6), repeated-call times against the repeated free-wake solve.
+
+Run: python benchmarks/bench_freewake.py [revolutions ...] [--gradient]
 """
 
 import math
@@ -101,5 +105,40 @@ def main(revs_list):
         jax.clear_caches()
 
 
+def gradient_cost(revs=4, repeats=3):
+    from fduvlm.core.freewake import solve_case_free
+
+    case = case_for(revs, 2)
+    leaves = [x for x in jax.tree_util.tree_leaves(case)
+              if np.issubdtype(np.asarray(x).dtype, np.floating)]
+    n = sum(np.size(x) for x in leaves)
+
+    def ct(c):
+        return solve_case_free(c)[0].mean["CT"]
+
+    solve = jax.jit(ct)
+    grad = jax.jit(jax.grad(ct, allow_int=True))
+    for fn, label in ((solve, "solve"), (grad, "gradient")):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(case))
+        first = time.perf_counter() - t0
+        best = math.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(case))
+            best = min(best, time.perf_counter() - t0)
+        print(f"  {label:9s} first call {first:7.2f} s, repeated {best:7.3f} s")
+        if label == "solve":
+            t_solve = best
+        else:
+            t_grad = best
+    print(f"  gradient / solve = {t_grad / t_solve:.2f} for {n} float inputs at once "
+          f"({revs} revolutions, N = 2)")
+
+
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [2, 4, 8])
+    args = [a for a in sys.argv[1:] if a != "--gradient"]
+    if "--gradient" in sys.argv:
+        gradient_cost()
+    else:
+        main([int(a) for a in args] or [2, 4, 8])

@@ -207,3 +207,21 @@ def test_far_wake_stands_in_for_the_missing_rows():
     assert far.extra["wake"]["converged"] and far.extra["wake"]["far_rows"] == 18
     assert far.wake_rows == 36 and far.wake_nodes[0].shape[1] == 37
     assert abs(far.mean["CT"] - long_) < 0.1 * abs(short - long_), (short, far.mean["CT"], long_)
+
+
+@pytest.mark.slow
+def test_difference_from_the_free_march_falls_spectrally_with_harmonics():
+    """dt = T/21 (examples/free_wake_spectral.py, a symmetric plunge: odd harmonics): the
+    trailing-edge circulation's difference from the free march falls at least 10x per two
+    harmonics from N = 1 to 5 (measured 5.5e-4, 4.5e-6, 2.7e-7; N = 7: 3.7e-8, 7x), the
+    first-harmonic CL's from 2.7e-4 to below 1e-7 (it levels at 1e-8 from N = 3), and both
+    reach round-off at M = 21 = T/dt."""
+    from ..conftest import load_example
+
+    ex = load_example("free_wake_spectral")
+    err = ex.errors((1, 3, 5, 10))
+    print({N: (e["gamma"], e["cl1"]) for N, e in err.items()})
+    for a, b in ((1, 3), (3, 5)):
+        assert err[b]["gamma"] < 0.1 * err[a]["gamma"], err
+    assert err[3]["cl1"] < 0.1 * err[1]["cl1"] and err[5]["cl1"] < 1e-7, err
+    assert err[10]["gamma"] < 1e-10 and err[10]["cl1"] < 1e-10, err

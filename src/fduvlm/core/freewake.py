@@ -29,7 +29,6 @@ from jax.scipy.sparse.linalg import gmres
 
 from . import harmonic
 from .aic import case_topology, lattice_velocity
-from .loads import reference_speed
 from .solve import harmonic_solve
 from .uvlm import assemble, shed_circulation
 from .wake import prescribed_wake, trailing_edge
@@ -231,9 +230,14 @@ def residual(case, Y, far_rows=0):
 
 
 def residual_scale(case, Y):
-    """``sqrt(n) dt U_ref``: the norm of a residual of one freestream step at every node;
-    ``|R| / scale`` is the relative residual the solvers report (eq. 14.3)."""
-    return jnp.sqrt(Y.size / 3.0) * case.dt * reference_speed(case)
+    """``sqrt(n) dt U``: the norm of a residual of one step's travel at speed U at every node;
+    ``|R| / scale`` is the relative residual the solvers report (eq. 14.3). U is ``|v_inf|``
+    for a wing and ``sqrt(|v_inf|^2 + (Omega R)^2)`` for a rotor (the blade tip's speed through
+    the fluid: a climb speed alone would shrink the scale to nothing toward hover)."""
+    v = jnp.linalg.norm(jnp.asarray(case.flow.velocity, dtype=float))
+    if case.rotor is not None:
+        v = jnp.sqrt(v**2 + (case.omega * case.rotor.radius) ** 2)
+    return jnp.sqrt(Y.size / 3.0) * case.dt * v
 
 
 # --- the convection operator and its inverse (eq. 14.2) -----------------------------------

@@ -83,7 +83,8 @@ def main(revs_list):
         case = case_for(revs)
         pres = f.solve(case).mean["CT"]
         runs = []
-        plan = [("anderson", 1e-10, M), ("anderson", 1e-6, M), ("anderson", 1e-10, 5)]
+        plan = [("anderson", 1e-10, M), ("anderson", 1e-6, M), ("anderson", 1e-10, 5),
+                ("anderson", 1e-6, 5)]
         if revs == min(revs_list):  # Newton-Krylov costs 5-10x Anderson here: shortest only
             plan.append(("newton", 1e-10, M))
         for method, tol, m in plan:

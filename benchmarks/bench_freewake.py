@@ -96,10 +96,12 @@ def main(revs_list):
         for method, tol, r, w in runs:
             ratio = "-" if m["time"] is None else f"{m['time'] / w['wall_time_s']:.2f}"
             mt = "-" if m["time"] is None else f"{m['time']:.2f}"
+            flag = "" if w["converged"] else f"  (NOT converged: residual {w['residual']:.1e})"
             print(f"{revs:>4} {case.wake_rows:>4} | {method:>14} {tol:6.0e} "
                   f"{w['evaluations']:>4} {w['wall_time_s']:8.2f} "
                   f"{r.wall_time_s['compile']:9.2f} | {str(m['periods']):>13} "
-                  f"{str(m['steps']):>5} {mt:>8} {ratio:>6} | {r.mean['CT']:.6e} {pres:.6e}")
+                  f"{str(m['steps']):>5} {mt:>8} {ratio:>6} | {r.mean['CT']:.6e} {pres:.6e}"
+                  f"{flag}")
         print(f"     march compile {m['compile']:.2f} s; its last-period CT off the periodic "
               f"solve by {m['err_last']:.1e}")
         sys.stdout.flush()

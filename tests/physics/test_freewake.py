@@ -95,6 +95,8 @@ def test_anderson_relaxation_reaches_the_newton_root():
         b = solve_free(case, method="anderson", maxiter=60, tol=1e-300)
     wb = b.extra["wake"]
     assert not wb["converged"] and np.isfinite(wb["residual"]) and wb["iterations"] == 60
+    # stopped short, it returns its best iterate and that iterate's residual
+    assert wb["residual"] == min(wb["residual_history"])
 
 
 def test_unreachable_tolerance_and_non_finite_start_are_reported():

@@ -338,7 +338,9 @@ def newton_krylov(F, Y0, Pinv, scale, tol, maxiter, krylov=30, max_halvings=6):
 def anderson(F, Y0, Pinv, scale, tol, maxiter, depth=5, beta=1.0, reg=1e-12):
     """Relaxation ``Y <- Y - P^-1 R(Y)`` (eq. 14.4) with Anderson acceleration of depth
     ``depth`` (type II, mixing ``beta``, Tikhonov ``reg`` on the small least-squares problem).
-    Returns ``(Y, (history[maxiter+1], iterations, evaluations))``."""
+    Returns ``(Y, (history[maxiter+1], iterations, evaluations))`` with Y the iterate of the
+    smallest residual (the last one when it converges: a solve that stops short returns its
+    best, not its last, iterate)."""
     n = Y0.size
     dX = jnp.zeros((depth, n))
     dG = jnp.zeros((depth, n))
@@ -352,7 +354,7 @@ def anderson(F, Y0, Pinv, scale, tol, maxiter, depth=5, beta=1.0, reg=1e-12):
         return (k < maxiter) & (rel > tol) & jnp.isfinite(rel)
 
     def body(c):
-        k, x, g, rel, hist, dX, dG = c
+        k, x, g, rel, hist, dX, dG, best, rel_best = c
         m = jnp.minimum(k, depth)
         mask = (jnp.arange(depth) < m).astype(x.dtype)
         Fm = dG * mask[:, None]
@@ -364,11 +366,16 @@ def anderson(F, Y0, Pinv, scale, tol, maxiter, depth=5, beta=1.0, reg=1e-12):
         dX = jnp.roll(dX, 1, 0).at[0].set(x_new - x)
         dG = jnp.roll(dG, 1, 0).at[0].set(g_new - g)
         rel_new = _norm(r) / scale
-        return k + 1, x_new, g_new, rel_new, hist.at[k + 1].set(rel_new), dX, dG
+        better = _finite_le(rel_new, rel_best)
+        best = jnp.where(better, x_new, best)
+        rel_best = jnp.where(better, rel_new, rel_best)
+        return (k + 1, x_new, g_new, rel_new, hist.at[k + 1].set(rel_new), dX, dG, best,
+                rel_best)
 
-    k, x, _, _, hist, _, _ = jax.lax.while_loop(
-        cond, body, (0, Y0.reshape(-1), g0, rel0, hist0, dX, dG))
-    return x.reshape(Y0.shape), (hist, k, k + 1)
+    x0 = Y0.reshape(-1)
+    k, _, _, _, hist, _, _, best, _ = jax.lax.while_loop(
+        cond, body, (0, x0, g0, rel0, hist0, dX, dG, x0, rel0))
+    return best.reshape(Y0.shape), (hist, k, k + 1)
 
 
 def _tangent_solve(Pinv, PinvT, tol):
@@ -423,7 +430,9 @@ def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol
                                             has_aux=True)
     hist, k, nev = (jax.lax.stop_gradient(x) for x in (hist, k, nev))
     k, nev = k.astype(int), nev.astype(int)
-    rel = jnp.take(hist, k)
+    # the returned iterate's residual: the smallest of the history (Newton's is monotone, so
+    # its last; Anderson returns its best iterate)
+    rel = jnp.nanmin(hist)
     return Y, dict(history=hist, iterations=k, evaluations=nev, residual=rel)
 
 

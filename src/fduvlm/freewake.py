@@ -18,28 +18,36 @@ import jax
 import numpy as np
 
 from ._compile import compiled
-from .core.freewake import METHODS, solve_case_free
+from .core.freewake import (
+    DEFAULT_METHOD,
+    METHODS,
+    default_iterations,
+    extended,
+    solve_case_free,
+)
 from .errors import FduvlmInputError, check_choice, check_int
 
-__all__ = ["solve_free", "METHODS"]
+__all__ = ["solve_free", "METHODS", "check_tolerance"]
 
 
-def _check_tol(tol):
+def check_tolerance(tol):
+    """The relative-residual tolerance (eq. 14.3) of a periodic free-wake solve: in (0, 1)."""
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (0 < tol < 1):
         raise FduvlmInputError("wake.tolerance", tol,
                                "must be a number between 0 and 1 (relative residual)")
     return float(tol)
 
 
-def solve_free(case, name="case", method="anderson", tol=1e-10, maxiter=None, start=None,
+def solve_free(case, name="case", method=DEFAULT_METHOD, tol=1e-10, maxiter=None, start=None,
                far_rows=0, validate=True, warn=True):
     """Solve ``case`` with its periodic free wake (eq. 14.1) and return
     :class:`~fduvlm.api.Results` whose ``extra["wake"]`` holds ``model``, ``method``,
     ``iterations``, ``evaluations``, ``residual_history``, ``residual``, ``converged``,
     ``tolerance`` and ``wall_time_s``.
 
-    ``method``: "newton" (Newton-Krylov, default: 5-6 iterations to 1e-10 on the test cases)
-    or "anderson" (Anderson-accelerated relaxation); ``tol``: relative residual (eq. 14.3);
+    ``method``: "anderson" (Anderson-accelerated relaxation, default) or "newton"
+    (Newton-Krylov: quadratic, but 5-10 Jacobian-vector products a step); ``tol``: relative
+    residual (eq. 14.3);
     ``maxiter``: iterations (default 15 for Newton, 200 for Anderson); ``start``: initial
     unknown rows ``[M, Nu, 3]`` (default: :func:`~fduvlm.core.freewake.momentum_start`);
     ``far_rows``: rows of far wake beyond the free ones (eq. 14.9; needed in hover and slow
@@ -48,10 +56,9 @@ def solve_free(case, name="case", method="anderson", tol=1e-10, maxiter=None, st
 
     t0 = time.perf_counter()
     check_choice("wake.solver", method, METHODS)
-    tol = _check_tol(tol)
+    tol = check_tolerance(tol)
     maxiter = check_int("wake.max_iterations",
-                        maxiter if maxiter is not None else (15 if method == "newton" else 200),
-                        1)
+                        default_iterations(method) if maxiter is None else maxiter, 1)
     if validate:
         check_case(case)
     if not case.moving:
@@ -82,8 +89,6 @@ def solve_free(case, name="case", method="anderson", tol=1e-10, maxiter=None, st
               "residual": final, "tolerance": tol, "converged": bool(converged),
               "free_rows": case.wake_rows, "far_rows": far_rows,
               "wall_time_s": t_solve}
-    from .core.freewake import extended
-
     res = checked_results(extended(case, far_rows), sol, name, extra={"wake": report})
     res.wall_time_s = {"total": time.perf_counter() - t0, "compile": t_compile, "solve": t_solve}
     return res

@@ -311,19 +311,18 @@ def parse_case(data: dict):
     if model == "force-free":
         meta.update(_force_free(wake_t, rotor_ref, surfaces, harmonics > 0))
     if periodic_free:
-        from ..core.freewake import METHODS
+        from ..core.freewake import DEFAULT_METHOD, METHODS, default_iterations
+        from ..freewake import check_tolerance
 
         if not moving:
             raise FduvlmInputError("wake.model", model,
                                    "the periodic free wake needs a moving case; for a steady "
                                    "case use [solver] method = 'time-marching'")
-        solver_name = wake_t.get("solver", "newton")
+        solver_name = wake_t.get("solver", DEFAULT_METHOD)
         check_choice("wake.solver", solver_name, METHODS)
-        tol = _num(wake_t, "tolerance", "wake", 1e-10)
-        if not 0 < tol < 1:
-            raise FduvlmInputError("wake.tolerance", tol, "must be between 0 and 1")
+        tol = check_tolerance(_num(wake_t, "tolerance", "wake", 1e-10))
         meta.update(solver=solver_name, tolerance=tol, max_iterations=_int(
-            wake_t, "max_iterations", "wake", 15 if solver_name == "newton" else 200, 1),
+            wake_t, "max_iterations", "wake", default_iterations(solver_name), 1),
             far_rows=_int(wake_t, "far_rows", "wake", 0, 0))
     return case, meta
 

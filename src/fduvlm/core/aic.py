@@ -70,6 +70,20 @@ def topology(shapes: tuple, nw: int) -> Topology:
         tuple(shapes), nw)
 
 
+def wake_grids(top: Topology, nodes):
+    """Split wake nodes ``[..., Nw, 3]`` (global layout) into per-surface grids
+    ``[..., nw+1, ns+1, 3]``."""
+    lead = nodes.shape[:-2]
+    return [nodes[..., sl, :].reshape(lead + (top.nw + 1, ns + 1, 3))
+            for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True)]
+
+
+def join_grids(grids):
+    """Inverse of :func:`wake_grids` for per-surface grids ``[..., rows, ns+1, 3]`` (any
+    number of rows): ``[..., N, 3]``."""
+    return jnp.concatenate([g.reshape(g.shape[:-3] + (-1, 3)) for g in grids], axis=-2)
+
+
 def case_topology(case) -> Topology:
     return topology(tuple((s.nc, s.ns) for s in case.surfaces), case.wake_rows)
 

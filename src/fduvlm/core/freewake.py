@@ -28,12 +28,18 @@ import jax.numpy as jnp
 from jax.scipy.sparse.linalg import gmres
 
 from . import harmonic
-from .aic import case_topology, lattice_velocity
+from .aic import case_topology, join_grids, lattice_velocity, wake_grids
 from .solve import harmonic_solve
-from .uvlm import assemble, shed_circulation
+from .uvlm import assemble, shed_circulation, solve_case
 from .wake import prescribed_wake, trailing_edge
 
 METHODS = ("newton", "anderson")
+DEFAULT_METHOD = "anderson"  # fewer evaluations and less time on every case measured (14.5)
+
+
+def default_iterations(method):
+    """Iteration limit of a solver when none is given: 15 Newton steps, 200 relaxations."""
+    return 15 if method == "newton" else 200
 
 
 # --- layout: unknown rows <-> full wake nodes ----------------------------------------------
@@ -50,11 +56,6 @@ def _split(top, Y):
     return out
 
 
-def _join(parts):
-    M = parts[0].shape[0]
-    return jnp.concatenate([p.reshape(M, -1, 3) for p in parts], axis=1)
-
-
 def trailing_edges(case, times):
     """Row 0 of every surface's wake at the instances: per surface ``[M, ns+1, 3]``."""
     return [jax.vmap(lambda t, s=s: trailing_edge(s, t, case.omega))(times)
@@ -66,17 +67,13 @@ def full_nodes(case, times, Y):
     rows ``Y[M, Nu, 3]`` and the trailing edges."""
     top = case_topology(case)
     te = trailing_edges(case, times)
-    return _join([jnp.concatenate([f[:, None], y], axis=1)
-                  for f, y in zip(te, _split(top, Y), strict=True)])
+    return join_grids([jnp.concatenate([f[:, None], y], axis=1)
+                       for f, y in zip(te, _split(top, Y), strict=True)])
 
 
 def unknowns(case, X):
     """Rows 1..nw of every surface of wake nodes ``X[M, Nw, 3]``: ``Y[M, Nu, 3]``."""
-    top = case_topology(case)
-    M = X.shape[0]
-    parts = [X[:, sl].reshape(M, top.nw + 1, ns + 1, 3)[:, 1:]
-             for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True)]
-    return _join(parts)
+    return join_grids([g[:, 1:] for g in wake_grids(case_topology(case), X)])
 
 
 def prescribed_start(case):
@@ -134,8 +131,6 @@ def momentum_start(case, iterations=4, far_rows=0):
     """Initial guess for a rotor (eq. 14.8): :func:`momentum_wake` with ``v_i`` iterated on
     the thrust that the harmonic solve gives on it, ``v_i = -V_c/2 + sqrt(V_c^2/4 +
     CT (Omega R)^2 / 2)``, from the prescribed wake's CT. Wings: the prescribed wake."""
-    from .uvlm import solve_case
-
     if case.rotor is None:
         return prescribed_start(case)
     _, e = _rotor_axes(case)
@@ -181,21 +176,19 @@ def extended_nodes(case, X, far_rows):
     velocity of row nw - 1), ``X_i[nw + j] = X(t_i - j dt)[nw] + j dt u``."""
     if far_rows == 0:
         return X
-    top = case_topology(case)
     times = harmonic.instance_times(case.harmonics, case.omega)
-    M, dt = X.shape[0], case.dt
+    dt = case.dt
     j = jnp.arange(1, far_rows + 1)
     Wj = harmonic.interpolation_weights(times[:, None] - j[None, :] * dt, case.harmonics,
                                         case.omega)  # [M, nf, M]
     _, Sinv = shift_matrices(case)
     parts = []
-    for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True):
-        Xs = X[:, sl].reshape(M, top.nw + 1, ns + 1, 3)
+    for Xs in wake_grids(case_topology(case), X):
         last = Xs[:, -1]
         u = jnp.mean(last - jnp.einsum("im,msk->isk", Sinv, Xs[:, -2]), axis=(0, 1)) / dt
         far = jnp.einsum("ijm,msk->ijsk", Wj, last) + (j * dt)[None, :, None, None] * u
         parts.append(jnp.concatenate([Xs, far], axis=1))
-    return _join(parts)
+    return join_grids(parts)
 
 
 def state(case, Y, far_rows=0):
@@ -214,19 +207,17 @@ def state(case, Y, far_rows=0):
     Gw = shed_circulation(s["W"], G, te)
     M = X.shape[0]
     v = lattice_velocity(ce, top, X, s["geo"]["nodes"], Xe, G, Gw.reshape(M, -1))
-    s.update(G=G, Gw=Gw, V=jnp.asarray(case.flow.velocity, dtype=float) + v, X=X, Xe=Xe)
+    s.update(G=G, Gw=Gw, V=jnp.asarray(case.flow.velocity, dtype=float) + v, X=X)
     return s
 
 
 def residual(case, Y, far_rows=0):
     """Periodic convection residual ``R[M, Nu, 3]`` (eq. 14.1), in metres."""
     s = state(case, Y, far_rows)
-    top = case_topology(case)
     S, _ = shift_matrices(case)
     Z = s["X"] + case.dt * s["V"]  # where each node is one step later
-    Zs = [Z[:, sl].reshape(Z.shape[0], top.nw + 1, ns + 1, 3)[:, :-1]
-          for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True)]
-    return jnp.einsum("im,mnk->ink", S, Y) - _join(Zs)
+    Zs = [g[:, :-1] for g in wake_grids(case_topology(case), Z)]
+    return jnp.einsum("im,mnk->ink", S, Y) - join_grids(Zs)
 
 
 def residual_scale(case, Y):
@@ -244,7 +235,7 @@ def residual_scale(case, Y):
 
 
 def _rows_apply(top, Y, fn):
-    return _join([fn(p) for p in _split(top, Y)])
+    return join_grids([fn(p) for p in _split(top, Y)])
 
 
 def precondition(case):
@@ -396,8 +387,8 @@ def _tangent_solve(Pinv, PinvT, tol):
     return tangent_solve
 
 
-def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol=1e-11,
-               far_rows=0):
+def solve_wake(case, Y0=None, method=DEFAULT_METHOD, tol=1e-10, maxiter=None,
+               linear_tol=1e-11, far_rows=0):
     """Periodic free wake of ``case``: ``(Y[M, Nu, 3], report)`` with report a dict of
     ``history`` (relative residual per iteration, NaN-padded), ``iterations``,
     ``evaluations`` (residual evaluations) and ``residual`` (the final relative residual).
@@ -405,9 +396,12 @@ def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol
     Differentiable (forward and reverse) with respect to every float leaf of ``case`` by
     the implicit function theorem (eq. 14.6), never through the iterations. ``Y0`` defaults
     to :func:`momentum_start` (rotors: the momentum-theory wake, eq. 14.8; wings: the
-    prescribed wake, eq. 6.1); ``method`` "newton" (Newton-Krylov) or "anderson";
+    prescribed wake, eq. 6.1); ``method`` "anderson" (default) or "newton" (Newton-Krylov);
+    ``maxiter`` defaults to :func:`default_iterations`;
     ``far_rows`` rows of far wake beyond the free rows (eq. 14.9; 0: the march's truncated
     wake)."""
+    if maxiter is None:
+        maxiter = default_iterations(method)
     if Y0 is None:
         Y0 = momentum_start(case, far_rows=far_rows)
     Pinv, PinvT = precondition(case)
@@ -437,12 +431,10 @@ def solve_wake(case, Y0=None, method="newton", tol=1e-10, maxiter=15, linear_tol
 
 
 @partial(jax.jit, static_argnames=("method", "maxiter", "far_rows"))
-def solve_case_free(case, Y0=None, tol=1e-10, method="anderson", maxiter=200, far_rows=0):
+def solve_case_free(case, Y0=None, tol=1e-10, method=DEFAULT_METHOD, maxiter=None, far_rows=0):
     """The periodic free wake and the solution on it: ``(Solution, report)`` (jit-able,
     differentiable). The solution's wake holds ``case.wake_rows + far_rows`` rows. See
     :func:`solve_wake`."""
-    from .uvlm import solve_case
-
     Y, rep = solve_wake(case, Y0, method, tol, maxiter, far_rows=far_rows)
     times = harmonic.instance_times(case.harmonics, case.omega)
     X = extended_nodes(case, full_nodes(case, times, Y), far_rows)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import openmdao.api as om
 
-from ..core.freewake import full_nodes, solve_wake
+from ..core.freewake import DEFAULT_METHOD, METHODS, full_nodes, solve_wake
 from ._base import ExplicitStage, sizes
 
 
@@ -23,7 +23,7 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
 
     def initialize(self):
         super().initialize()
-        self.options.declare("solver", default="anderson", values=("anderson", "newton"))
+        self.options.declare("solver", default=DEFAULT_METHOD, values=METHODS)
         self.options.declare("tolerance", default=1e-10, types=float)
         self.options.declare("max_iterations", default=None, types=(int, type(None)))
 
@@ -40,6 +40,6 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
     def compute_primal(self, *params):
         o = self.options
         case = self.case_with(params)
-        it = o["max_iterations"] or (15 if o["solver"] == "newton" else 200)
-        Y, rep = solve_wake(case, method=o["solver"], tol=o["tolerance"], maxiter=it)
+        Y, rep = solve_wake(case, method=o["solver"], tol=o["tolerance"],
+                            maxiter=o["max_iterations"])
         return full_nodes(case, self.times(case), Y), jnp.reshape(rep["residual"], (1,))

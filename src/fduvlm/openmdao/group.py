@@ -25,9 +25,8 @@ class UVLMGroup(om.Group):
     has a wake shape), ``regularization`` and ``free_wake`` (the periodic free wake of theory
     sec. 14, :class:`FreeWakeComp`, in place of the wake geometry stage, with
     ``free_wake_options``: solver, tolerance, max_iterations). Every variable is promoted by
-    its name; the
-    linear solver is :class:`om.LinearRunOnce` (the chain is feed-forward and the one
-    implicit stage solves its own linear systems directly).
+    its name; the linear solver is :class:`om.LinearRunOnce` (the chain is feed-forward and
+    the one implicit stage solves its own linear systems directly).
     """
 
     def initialize(self):

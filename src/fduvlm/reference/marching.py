@@ -37,8 +37,10 @@ from ..core.aic import (
     bound_states,
     case_topology,
     core_radius_sq,
+    join_grids,
     lattice_velocity,
     segments,
+    wake_grids,
 )
 from ..core.biot_savart import induced_velocity, ring_normalwash
 from ..core.case import Flow
@@ -72,18 +74,6 @@ def _ramp(t, t_ramp):
     return jnp.where(t_ramp > 0, 0.5 * (1.0 - jnp.cos(jnp.pi * s)), 1.0)
 
 
-def _surface_rows(top, nodes):
-    """Split the flat wake-node array into per-surface ``[nw+1, ns+1, 3]`` grids."""
-    out = []
-    for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True):
-        out.append(nodes[sl].reshape(top.nw + 1, ns + 1, 3))
-    return out
-
-
-def _join(rows):
-    return jnp.concatenate([r.reshape(-1, 3) for r in rows], axis=0)
-
-
 def _step_fn(case, top, free, lu, t_ramp):
     """One time step; ``carry = (wake_nodes[Nw,3], wake_gamma[nw, nte], G_prev, G_prev2)``."""
     v_inf = jnp.asarray(case.flow.velocity, dtype=float)
@@ -100,12 +90,12 @@ def _step_fn(case, top, free, lu, t_ramp):
         ramp = _ramp(t, t_ramp)
         geo, geo_dot = geometry(t)
         # the newest wake row starts at the current trailing edge
-        rows = _surface_rows(top, wn)
+        rows = wake_grids(top, wn)
         # the trailing row of each surface's ring lattice, already in geo (eq. 4.6)
         te_rows = [geo["nodes"][sl].reshape(nc + 1, ns + 1, 3)[-1]
                    for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True)]
         rows = [jnp.concatenate([r0[None], r[1:]], 0) for r0, r in zip(te_rows, rows, strict=True)]
-        wn = _join(rows)
+        wn = join_grids(rows)
         ab, bb = segments(geo["nodes"], top.bound)
         aw, bw = segments(wn, top.wake)
         gw_flat = gw.reshape(-1)
@@ -134,10 +124,10 @@ def _step_fn(case, top, free, lu, t_ramp):
             moved = wn + dt * (vin + vel)
         else:
             moved = wn + dt * vin
-        mrows = _surface_rows(top, moved)
+        mrows = wake_grids(top, moved)
         new_rows = [jnp.concatenate([r[:1], r[:-1]], 0) for r in mrows]  # row k <- row k-1
         out = dict(gamma=G, force=force[0], moment=moment[0], wake_nodes=wn, wake_gamma=gw)
-        return (_join(new_rows), gw_new, G, g1), out
+        return (join_grids(new_rows), gw_new, G, g1), out
 
     return step
 
@@ -147,7 +137,7 @@ def _initial_state(c):
     """Rest: every wake row at the t = 0 trailing edge, zero wake and bound circulation."""
     top = case_topology(c)
     te_rows = [trailing_edge(s, 0.0, c.omega) for s in c.surfaces]
-    nodes = _join([jnp.broadcast_to(r[None], (top.nw + 1,) + r.shape) for r in te_rows])
+    nodes = join_grids([jnp.broadcast_to(r[None], (top.nw + 1,) + r.shape) for r in te_rows])
     P = top.n_rings
     return nodes, jnp.zeros((top.nw, top.nte)), jnp.zeros(P), jnp.zeros(P)
 

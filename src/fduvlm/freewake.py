@@ -66,6 +66,13 @@ def solve_free(case, name="case", method=DEFAULT_METHOD, tol=1e-10, maxiter=None
                                "the periodic free wake needs a periodic motion (omega); for a "
                                "steady case use the time-marching free wake")
     far_rows = check_int("wake.far_rows", far_rows, 0)
+    if start is not None:
+        n_u = case.wake_rows * sum(s.ns + 1 for s in case.surfaces)
+        want = (case.n_instances, n_u, 3)
+        if tuple(np.shape(start)) != want:
+            raise FduvlmInputError("start", f"an array of shape {np.shape(start)}",
+                                   f"must be the unknown wake rows 1..rows, shape {want} "
+                                   "([instances, rows x spanwise nodes of every surface, 3])")
     fn, t_compile = compiled(solve_case_free, (case, start, tol),
                              dict(method=method, maxiter=maxiter, far_rows=far_rows))
     t1 = time.perf_counter()

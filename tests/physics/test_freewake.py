@@ -109,6 +109,8 @@ def test_unreachable_tolerance_and_non_finite_start_are_reported():
     bad = jnp.full_like(fw.prescribed_start(case), jnp.nan)
     with pytest.raises(FloatingPointError, match="non-finite"):
         solve_free(case, start=bad, method="newton")
+    with pytest.raises(f.FduvlmInputError, match="start"):
+        solve_free(case, start=bad[:, :-1], method="newton")
     with pytest.raises(f.FduvlmInputError, match="wake.solver"):
         solve_free(case, method="picard")
     with pytest.raises(f.FduvlmInputError, match="wake.tolerance"):

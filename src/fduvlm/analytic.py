@@ -64,3 +64,32 @@ def lifting_line_lift_slope(aspect_ratio, taper=1.0, n_terms=60):
     A = sin_nth * (1.0 + np.outer(mu / np.sin(th), n))
     coef = np.linalg.solve(A, mu)  # alpha = 1 rad
     return np.pi * aspect_ratio * coef[0]
+
+
+def bemt_thrust_coefficient(theta, blades, chord_over_radius, root_cutout=0.2, climb_ratio=0.0,
+                            lift_slope=2.0 * np.pi, tip_loss=True, n=400):
+    """Blade-element momentum thrust coefficient of an untwisted, untapered rotor in hover or
+    axial climb (eq. 10.5; Leishman, Principles of Helicopter Aerodynamics, eq. 3.121-3.125):
+    annulus by annulus ``lambda = sqrt(a^2 + sigma C_la theta r / (8F)) - a``,
+    ``a = sigma C_la / (16F) - lambda_c / 2``, Prandtl's tip loss ``F = (2/pi) arccos(exp(-f))``,
+    ``f = (N_b / 2)(1 - r) / lambda`` iterated to a fixed point, and
+    ``C_T = int sigma C_la / 2 (theta r^2 - lambda r) dr`` from the root cut-out to the tip
+    (no drag, no root loss). ``theta`` in radians, ``climb_ratio = V_c / (Omega R)``."""
+    sigma = blades * chord_over_radius / np.pi
+    r = root_cutout + (1.0 - root_cutout) * (np.arange(n) + 0.5) / n
+    dr = (1.0 - root_cutout) / n
+    F = np.ones_like(r)
+
+    def inflow(F):
+        a = sigma * lift_slope / (16.0 * F) - climb_ratio / 2.0
+        return np.sqrt(a**2 + sigma * lift_slope * theta * r / (8.0 * F)) - a
+
+    lam = inflow(F)
+    for _ in range(500 if tip_loss else 0):
+        f = 0.5 * blades * (1.0 - r) / np.maximum(lam, 1e-12)
+        F_new = 2.0 / np.pi * np.arccos(np.exp(-f))
+        if np.max(np.abs(F_new - F)) < 1e-13:
+            break
+        F = 0.5 * (F + F_new)
+        lam = inflow(F)
+    return float(np.sum(0.5 * sigma * lift_slope * (theta * r**2 - lam * r)) * dr)

@@ -113,6 +113,12 @@ class Results:
             if self.harmonics:
                 amp = float(np.hypot(f[1], f[2]))
             lines.append(f"  {k:>3}: mean {float(v): .6e}   1st-harmonic amplitude {amp:.6e}")
+        wk = self.extra.get("wake", {})
+        if wk.get("model") == "prescribed" and wk.get("inflow", "freestream") != "freestream":
+            lines.append(f"  rotor wake: {wk['inflow']} (theory sec. 15), {wk['rows']} rows + "
+                         f"{wk['far_rows']} far rows, built for CT = "
+                         f"{wk['thrust_coefficient']:.6e} (|c - CT| = "
+                         f"{wk['thrust_residual']:.1e})")
         w = self.wall_time_s
         if w:
             lines.append(f"  wall time: total {w.get('total', 0):.3f} s, compile "
@@ -127,7 +133,7 @@ def results_from_solution(case, sol, name="case", wall=None, extra=None):
     gw = np.asarray(sol.gamma_wake)
     bn, wn, sg, swg = [], [], [], []
     w_off = te_off = 0
-    nw = case.wake_rows
+    nw = case.n_wake_rows
     wake_all = np.asarray(sol.wake_nodes)
     bound_all = np.asarray(sol.bound_nodes)
     for (nc, ns), rs, nsl in zip(top.shapes, top.ring_slices, top.node_slices, strict=True):
@@ -178,9 +184,40 @@ def flow_parameters(case):
     return {}
 
 
+def wake_report(case, sol):
+    """The ``wake`` block of a prescribed-wake solve: the model (theory eq. 6.1 or sec. 15),
+    its rows and, for a rotor's inflow model, the thrust coefficient the wake was built for
+    and its consistency with the solved mean CT (eq. 15.5). Refuses an inflow model on a
+    rotor that gives no thrust and warns when the consistency iteration stopped short."""
+    import warnings
+
+    rep = {"model": "prescribed" if case.wake_shape is None else "force-free",
+           "inflow": case.wake_model, "rows": int(case.wake_rows),
+           "far_rows": int(case.far_rows or 0), "far_step": int(case.far_step)}
+    if case.wake_model == "freestream" or case.wake_shape is not None:
+        return rep
+    c = float(sol.wake_thrust)
+    ct = float(sol.mean["CT"])
+    gap = abs(c - ct)
+    rep.update(thrust_coefficient=c, thrust_residual=gap,
+               converged=bool(gap <= 1e-9 * max(abs(ct), 1e-6)))
+    if ct <= 0:
+        raise FduvlmInputError(
+            "wake.inflow", case.wake_model,
+            f"the rotor gives no thrust (mean CT = {ct:.3g}): an inflow wake model convects the "
+            "wake with the rotor's own thrust; set inflow = 'freestream' for this case")
+    if not rep["converged"]:
+        warnings.warn(f"the {case.wake_model} wake's thrust iteration stopped at |c - CT| = "
+                      f"{gap:.3g} (CT = {ct:.6g}); the wake is not consistent with the loads",
+                      RuntimeWarning, stacklevel=3)
+    return rep
+
+
 def checked_results(case, sol, name="case", extra=None):
     """:class:`Results` of a solution, refusing non-finite circulation or forces."""
     finite_or_raise("circulation", sol.gamma)
     finite_or_raise("forces", sol.force)
-    return results_from_solution(case, sol, name, extra={**flow_parameters(case),
-                                                         **(extra or {})})
+    extra = dict(extra or {})
+    if "wake" not in extra:
+        extra["wake"] = wake_report(case, sol)
+    return results_from_solution(case, sol, name, extra={**flow_parameters(case), **extra})

@@ -6,58 +6,11 @@ import math
 
 import numpy as np
 
-from ..core.case import Case, Flow, Reference, RotorReference, Surface
+from ..core.case import Case, Flow, Surface
+from ..core.defaults import default_wake, rotor_reference, wing_reference
 from ..core.geometry import RotorBlade, Wing
 from ..core.kinematics import Rotation, Steady
 from ..errors import check_int
-
-
-def wing_reference(wing: Wing, moment_fraction: float = 0.25) -> Reference:
-    """Planform area, mean geometric chord, span; moments about the root quarter chord."""
-    o = np.asarray(wing.origin, dtype=float)
-    return Reference(area=float(wing.area), chord=float(wing.mean_chord), span=float(wing.span),
-                     point=tuple(o + np.array([moment_fraction * float(wing.root_chord), 0, 0])))
-
-
-def default_wake(surfaces, velocity, omega, moving, harmonics, rotor=False, rows=None,
-                 dt=None, steps_per_period=None, whole_steps=False):
-    """Wake rows and step (theory sec. 6.2).
-
-    * given ``dt`` or ``steps_per_period`` (dt = T/steps): used as is;
-    * moving wing: wake panel length matched to the chordwise bound panel, ``|v| dt = c/nc``
-      (the Katz-Plotkin trailing-edge treatment is most accurate there), rows covering
-      max(3 periods, 20 chords), at most 600;
-    * rotor: 36 steps per revolution, 2 revolutions;
-    * steady: one long row, ``dt = 50 * size / |v|``;
-    * ``whole_steps`` (time-marching): a default dt is rounded to divide the period.
-    """
-    vmag = float(np.linalg.norm(np.asarray(velocity, dtype=float)))
-    T = 2.0 * math.pi / float(omega)
-    if steps_per_period is not None:
-        steps_per_period = check_int("wake.steps_per_period", steps_per_period, 1)
-        dt = T / steps_per_period
-    g = surfaces[0].geometry
-    chord = float(getattr(g, "root_chord", getattr(g, "chord", 1.0)))
-    size = max(float(getattr(g, "span", 0.0)), float(getattr(g, "radius", 0.0)), chord)
-    if not moving:
-        if dt is None:
-            dt = 50.0 * size / max(vmag, 1e-300) / (rows or 1)
-        return (rows or 1), float(dt)
-    if rotor:
-        if dt is None:
-            dt = T / 36
-        if rows is None:
-            rows = int(round(2 * T / dt))
-        return int(rows), float(dt)
-    if dt is None:
-        nc = surfaces[0].nc
-        dt = chord / nc / vmag
-        if whole_steps:
-            dt = T / max(1, round(T / dt))
-    if rows is None:
-        length = max(3 * T * vmag, 20 * chord)
-        rows = int(min(600, math.ceil(length / (vmag * dt))))
-    return int(rows), float(dt)
 
 
 def steady_wing_case(span=8.0, chord=1.0, alpha=0.08726646259971647, nc=4, ns=16,
@@ -101,23 +54,15 @@ def rotor_surfaces(radius=1.0, chord=0.1, blades=2, pitch=0.1, twist=0.0, root_c
     return tuple(out)
 
 
-def rotor_reference(radius, chord, blades, hub=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0),
-                    root_cutout=0.2):
-    """Reference for wing-style coefficients of a rotor (blade area, blade chord) and the
-    rotor reference for CT, CQ, CP."""
-    area = blades * chord * radius * (1.0 - root_cutout)
-    up = tuple(np.asarray(axis, float) / np.linalg.norm(np.asarray(axis, float)))
-    return (Reference(area=area, chord=chord, span=radius, point=tuple(hub), up=up),
-            RotorReference(radius=radius, hub=tuple(hub), axis=tuple(axis)))
-
-
 def rotor_case(radius=0.8, chord=0.2, blades=2, pitch=0.7853981633974483, omega=10.0,
                advance_ratio=0.313, flow="axial", nc=2, ns=8, harmonics=2, rows=None,
                dt=None, twist=0.0, root_cutout=0.2, density=1.225, axis=(0.0, 0.0, 1.0),
-               hub=(0.0, 0.0, 0.0)) -> Case:
+               hub=(0.0, 0.0, 0.0), inflow="auto", far_rows=None, far_step=3) -> Case:
     """A rotor turning at ``omega`` about ``axis`` (default pitch 45 deg). ``flow`` =
     "axial" (climb: freestream ``-mu omega R`` along the axis) or "edgewise" (freestream
-    along +x in the disk plane)."""
+    along +x in the disk plane). ``inflow`` the wake model (theory sec. 15; "auto": the rule
+    of eq. 15.7, Landgrebe's wake in hover and slow climb), ``far_rows`` / ``far_step`` its
+    far wake (None: 10 revolutions, 3 steps a row)."""
     surfs = rotor_surfaces(radius, chord, blades, pitch, twist, root_cutout, nc, ns, hub, axis)
     a = np.asarray(axis, float) / np.linalg.norm(np.asarray(axis, float))
     V = advance_ratio * omega * radius
@@ -132,4 +77,4 @@ def rotor_case(radius=0.8, chord=0.2, blades=2, pitch=0.7853981633974483, omega=
     ref, rref = rotor_reference(radius, chord, blades, hub, axis, root_cutout)
     rows, dt = default_wake(surfs, v, omega, True, harmonics, rotor=True, rows=rows, dt=dt)
     return Case(surfs, Flow(v, density), ref, rref, omega=omega, dt=dt, harmonics=harmonics,
-                wake_rows=rows)
+                wake_rows=rows, inflow=inflow, far_rows=far_rows, far_step=far_step)

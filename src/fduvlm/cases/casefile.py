@@ -41,7 +41,7 @@ MOTION_KEYS = {
 WAKE_KEYS = {"model", "rows", "dt", "steps_per_period", "keep_all", "frame", "families",
              "control_points", "control_points_span", "degree", "knots", "knot_clustering",
              "regularization", "optimizer", "max_iterations", "origin", "harmonics", "solver",
-             "tolerance", "far_rows"}
+             "tolerance", "far_rows", "inflow", "far_step"}
 FORCE_FREE_KEYS = {"frame", "families", "control_points", "control_points_span", "degree",
                    "knots", "knot_clustering", "regularization", "optimizer", "max_iterations",
                    "origin", "harmonics"}
@@ -278,8 +278,12 @@ def parse_case(data: dict):
     if model != "force-free":
         for k in (FORCE_FREE_KEYS - (FREE_KEYS if periodic_free else set())) & set(wake_t):
             raise FduvlmInputError(f"wake.{k}", wake_t[k], "only applies to model = 'force-free'")
+    for k in ("inflow", "far_step"):
+        if k in wake_t and model != "prescribed":
+            raise FduvlmInputError(f"wake.{k}", wake_t[k], "only applies to model = "
+                                   "'prescribed' (a rotor's inflow wake, theory sec. 15)")
     if not periodic_free:
-        for k in (FREE_KEYS - FORCE_FREE_KEYS) & set(wake_t):
+        for k in (FREE_KEYS - FORCE_FREE_KEYS - {"far_rows"}) & set(wake_t):
             raise FduvlmInputError(f"wake.{k}", wake_t[k], "only applies to model = 'free' "
                                    "with method = 'frequency' (the periodic free wake)")
     keep_all = wake_t.get("keep_all", False)
@@ -298,13 +302,24 @@ def parse_case(data: dict):
     rows, dt = default_wake(tuple(surfaces), velocity, omega, moving, harmonics,
                             rotor=rotor_ref is not None, rows=rows, dt=dt, steps_per_period=spp,
                             whole_steps=marching and moving)
+    inflow = wake_t.get("inflow", "auto")
+    from ..core.inflow import MODELS
+
+    check_choice("wake.inflow", inflow, MODELS)
+    if model == "force-free" and "far_rows" in wake_t:
+        raise FduvlmInputError("wake.far_rows", wake_t["far_rows"],
+                               "does not apply to model = 'force-free'")
+    model_far = (_int(wake_t, "far_rows", "wake", None, 0) if model == "prescribed"
+                 else None if model == "free" else 0)
+    far_step = _int(wake_t, "far_step", "wake", 3, 1)
     core = _num(solver, "core", "solver", 1e-3)
     core_radius = _num(solver, "core_radius", "solver", 0.0)
     budget = _num(solver, "memory_budget_mb", "solver", 256.0)
     check_positive("solver.memory_budget_mb", budget)
     case = Case(tuple(surfaces), flow, ref, rotor_ref, omega=omega, dt=dt, harmonics=harmonics,
                 wake_rows=rows, core=core, core_radius=core_radius,
-                memory_budget=int(max(budget, 1.0) * 2**20))
+                memory_budget=int(max(budget, 1.0) * 2**20), inflow=inflow,
+                far_rows=model_far, far_step=far_step)
     case.validate()
     meta = {"name": name, "method": method, "wake_model": model, "periods": periods,
             "ramp_periods": ramp, "keep_all": keep_all}

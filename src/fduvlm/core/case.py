@@ -5,11 +5,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+import jax
 import numpy as np
 
 from ..errors import (
     FduvlmInputError,
     _is_traced,
+    check_choice,
     check_int,
     check_positive,
     check_vector3,
@@ -97,7 +99,8 @@ class RotorReference:
         return self
 
 
-@pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget"))
+@pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "inflow",
+              "wake_model", "far_rows", "far_step"))
 @dataclass(frozen=True)
 class Case:
     """A periodic UVLM case.
@@ -107,30 +110,101 @@ class Case:
     ``core_radius`` (m) if > 0, else ``core * reference.chord`` (theory eq. 3.2).
     ``wake_shape`` (a :class:`~fduvlm.core.wake.WakeShape`) deforms the prescribed wake
     (theory sec. 13); None is the prescribed wake.
+
+    Left out (None), ``reference``, ``dt`` and ``wake_rows`` are chosen as the builders
+    choose them (:mod:`fduvlm.core.defaults`: the reference from the geometry, the wake panel
+    as long as the chordwise panel, the wake long enough for the case). ``inflow`` picks the
+    rotor wake model (theory sec. 15): ``"auto"`` (the rule of eq. 15.7), ``"freestream"``
+    (the prescribed wake of eq. 6.1), ``"landgrebe"`` or ``"momentum"``; ``wake_model`` is
+    the model it resolved to. ``far_rows`` rows of far wake, ``far_step`` steps apart, follow
+    the ``wake_rows`` rows of an inflow model (None: 10 revolutions, eq. 15.6).
     """
 
     surfaces: tuple
     flow: Flow = Flow()
-    reference: Reference = Reference()
+    reference: Reference | None = None
     rotor: RotorReference | None = None
     omega: float = 1.0
-    dt: float = 0.1
+    dt: float | None = None
     harmonics: int = 0
-    wake_rows: int = 20
+    wake_rows: int | None = None
     core: float = DEFAULT_CORE
     core_radius: float = 0.0
     memory_budget: int = DEFAULT_BUDGET
     wake_shape: object = None
+    inflow: str = "auto"
+    wake_model: str | None = None
+    far_rows: int | None = None
+    far_step: int = 3
+
+    def __post_init__(self):
+        if not (isinstance(self.surfaces, tuple) and self.surfaces
+                and all(isinstance(s, Surface) for s in self.surfaces)):
+            return  # validate() names what is wrong
+        set_ = object.__setattr__
+        try:
+            if self.reference is None:
+                from .defaults import rotor_reference, surface_reference
+
+                if self.rotor is not None and hasattr(self.surfaces[0].geometry, "radius"):
+                    g = self.surfaces[0].geometry
+                    ref, _ = rotor_reference(float(g.radius), float(g.chord),
+                                             len(self.surfaces), self.rotor.hub,
+                                             self.rotor.axis, float(g.root_cutout))
+                else:
+                    ref = surface_reference(self.surfaces, self.flow.velocity)
+                set_(self, "reference", ref)
+            if self.dt is None or self.wake_rows is None:
+                from .defaults import default_wake
+
+                rows, dt = default_wake(self.surfaces, self.flow.velocity, self.omega,
+                                        self.moving, self.harmonics,
+                                        rotor=self.rotor is not None, rows=self.wake_rows,
+                                        dt=self.dt)
+                set_(self, "dt", dt)
+                set_(self, "wake_rows", rows)
+            if self.wake_model is None and isinstance(self.inflow, str):
+                from .inflow import choose
+
+                set_(self, "wake_model", choose(self) if self.inflow == "auto"
+                     else self.inflow)
+            if self.far_rows is None and isinstance(self.wake_model, str):
+                from .inflow import default_far_rows
+
+                set_(self, "far_rows", 0 if self.wake_shape is not None
+                     else default_far_rows(self, self.wake_model))
+        except (TypeError, jax.errors.ConcretizationTypeError) as e:
+            raise FduvlmInputError(
+                "Case", "a traced or non-numeric input with a default left out",
+                "give reference, dt, wake_rows, inflow and far_rows explicitly when a Case "
+                f"is built from traced values ({type(e).__name__})") from None
 
     @property
     def n_instances(self):
         return 2 * self.harmonics + 1
 
     @property
+    def n_wake_rows(self):
+        """Wake rows in the lattice: ``wake_rows`` plus the far wake's ``far_rows``."""
+        return self.wake_rows + (self.far_rows or 0)
+
+    @property
     def moving(self):
         return any(getattr(s.motion, "moving", True) for s in self.surfaces)
 
     def replace(self, **kw):
+        """A copy with fields replaced; an ``inflow = "auto"`` model (and its default far
+        wake) is chosen again when the flow, rotor, motion or step changes concretely; a
+        wake shape (the force-free wake) drops the far rows, and removing it restores them."""
+        if (self.inflow == "auto" or "inflow" in kw) and "wake_model" not in kw and any(
+                k in kw for k in ("flow", "rotor", "omega", "surfaces", "inflow")):
+            if not any(_is_traced(x) for x in jax.tree_util.tree_leaves(
+                    [kw.get(k) for k in ("flow", "rotor", "omega", "surfaces")])):
+                kw["wake_model"] = None
+                if "far_rows" not in kw:
+                    kw["far_rows"] = None
+        if "wake_shape" in kw and "far_rows" not in kw:  # a shaped wake has no far rows
+            kw["far_rows"] = 0 if kw["wake_shape"] is not None else None
         return replace(self, **kw)
 
     def validate(self):
@@ -152,6 +226,18 @@ class Case:
         check_positive("vortex core", self.core, allow_zero=True)
         check_positive("vortex core_radius", self.core_radius, allow_zero=True)
         check_int("memory_budget", self.memory_budget, 2**20)
+        from .inflow import MODELS
+
+        check_choice("wake.inflow", self.inflow, MODELS)
+        check_choice("wake.inflow (resolved)", self.wake_model, MODELS[1:])
+        check_int("wake.far_rows", self.far_rows, 0)
+        check_int("wake.far_step", self.far_step, 1)
+        if self.wake_model != "freestream" and self.rotor is None:
+            raise FduvlmInputError("wake.inflow", self.inflow,
+                                   "the inflow wake models need a rotor (a RotorReference)")
+        if self.wake_shape is not None and self.far_rows:
+            raise FduvlmInputError("wake.far_rows", self.far_rows,
+                                   "must be 0 with a wake shape (the force-free wake)")
         from .wake import check_shape_for
 
         check_shape_for(self.wake_shape, self.surfaces)
@@ -159,6 +245,12 @@ class Case:
             check_positive("motion.omega", self.omega)
         else:
             check_positive("omega", self.omega)
+        if self.harmonics == 0 and self.moving and not self.steady_in_rotor_frame():
+            raise FduvlmInputError(
+                "solver.harmonics", 0,
+                "a moving surface needs harmonics >= 1 (N = 0 solves one instant, not the "
+                "period); N = 0 is allowed only where the motion is steady in the rotating "
+                "frame: a rotor turning about its own axis in axial flow")
         if not _is_traced(self.flow.velocity):
             vmag = float(np.linalg.norm(np.asarray(self.flow.velocity, dtype=float)))
             if vmag == 0.0 and self.rotor is None:
@@ -169,3 +261,26 @@ class Case:
                 raise FduvlmInputError("flow.velocity", self.flow.velocity,
                                        "a case with no motion needs a non-zero freestream")
         return self
+
+    def steady_in_rotor_frame(self):
+        """True for a rotor whose every surface turns (only) about the rotor axis through
+        the hub in a freestream along that axis: its loads are steady, and N = 0 is exact."""
+        if self.rotor is None:
+            return False
+        from .kinematics import Rotation
+
+        e = np.asarray(self.rotor.axis, dtype=float)
+        e = e / np.linalg.norm(e)
+        for s in self.surfaces:
+            m = s.motion
+            if not isinstance(m, Rotation) or _is_traced(m.axis) or _is_traced(m.hub):
+                return False
+            a = np.asarray(m.axis, dtype=float)
+            a = a / np.linalg.norm(a)
+            d = np.asarray(m.hub, float) - np.asarray(self.rotor.hub, float)
+            if abs(a @ e) < 1 - 1e-12 or np.linalg.norm(d - (d @ e) * e) > 1e-12:
+                return False
+        if _is_traced(self.flow.velocity):
+            return False
+        v = np.asarray(self.flow.velocity, dtype=float)
+        return bool(np.linalg.norm(v - (v @ e) * e) <= 1e-12 * max(1.0, np.linalg.norm(v)))

@@ -29,6 +29,7 @@ from jax.scipy.sparse.linalg import gmres
 
 from . import harmonic
 from .aic import case_topology, join_grids, lattice_velocity, wake_grids
+from .inflow import momentum_wake
 from .solve import harmonic_solve
 from .uvlm import assemble, shed_circulation, solve_case
 from .wake import prescribed_wake, trailing_edge
@@ -85,55 +86,23 @@ def prescribed_start(case):
     return unknowns(case, X)
 
 
-def _rotor_axes(case):
-    e = jnp.asarray(case.rotor.axis, dtype=float)
-    return jnp.asarray(case.rotor.hub, dtype=float), e / jnp.linalg.norm(e)
-
-
-def momentum_wake(case, v_i):
-    """A rotor's wake convected by actuator-disk momentum theory (eq. 14.8): the prescribed
-    wake (6.1) displaced along ``-axis`` by the induced inflow of a uniformly loaded disk,
-    ``v(z) = v_i (1 + z / sqrt(R^2 + z^2))`` at depth z below the disk (``v_i`` at the disk,
-    ``2 v_i`` far), and contracted radially by mass conservation in each stream tube,
-    ``r / r_0 = sqrt((V_c + v_i) / (V_c + v(z)))``. Nodes ``[M, Nw, 3]``."""
-    times = harmonic.instance_times(case.harmonics, case.omega)
-    o, e = _rotor_axes(case)
-    R = case.rotor.radius
-    v_c = jnp.maximum(-jnp.dot(jnp.asarray(case.flow.velocity, dtype=float), e), 0.0)
-    v_i = jnp.maximum(v_i, 0.0)
-    n_sub = 8  # sub-steps of the depth ODE dz/ds = V_c + v(z) per wake row
-
-    def step(z, _):
-        def sub(zz, _):
-            return zz + case.dt / n_sub * (v_c + v_i * (1 + zz / jnp.sqrt(R**2 + zz**2))), None
-        z1, _ = jax.lax.scan(sub, z, None, length=n_sub)
-        return z1, z1
-
-    _, z = jax.lax.scan(step, jnp.asarray(0.0), None, length=case.wake_rows)
-    z = jnp.concatenate([jnp.zeros(1), z])  # [nw+1]
-    eta_dt = jnp.arange(case.wake_rows + 1) * case.dt
-    z_ind = z - v_c * eta_dt  # the freestream part is already in the prescribed wake
-    v_z = v_i * (1 + z / jnp.sqrt(R**2 + z**2))
-    kappa = jnp.sqrt((v_c + v_i) / jnp.maximum(v_c + v_z, 1e-300))
-    kappa = jnp.where(v_c + v_i > 0, kappa, 1.0)
-    out = []
-    for s in case.surfaces:
-        q = prescribed_wake(s, times, case.dt, case.wake_rows, case.omega,
-                            case.flow.velocity) - o  # [M, nw+1, ns+1, 3]
-        a = jnp.sum(q * e, -1, keepdims=True)
-        perp = q - a * e
-        x = o + kappa[None, :, None, None] * perp + (a - z_ind[None, :, None, None]) * e
-        out.append(x.reshape(times.shape[0], -1, 3))
-    return jnp.concatenate(out, axis=1)
+def free_case(case):
+    """The case as the free wake sees it: the prescribed (freestream) wake as its reference
+    and no model far wake (the free wake has its own, eq. 14.9)."""
+    if case.wake_model == "freestream" and not case.far_rows:
+        return case
+    return case.replace(inflow="freestream", wake_model="freestream", far_rows=0)
 
 
 def momentum_start(case, iterations=4, far_rows=0):
     """Initial guess for a rotor (eq. 14.8): :func:`momentum_wake` with ``v_i`` iterated on
     the thrust that the harmonic solve gives on it, ``v_i = -V_c/2 + sqrt(V_c^2/4 +
     CT (Omega R)^2 / 2)``, from the prescribed wake's CT. Wings: the prescribed wake."""
+    case = free_case(case)
     if case.rotor is None:
         return prescribed_start(case)
-    _, e = _rotor_axes(case)
+    e = jnp.asarray(case.rotor.axis, dtype=float)
+    e = e / jnp.linalg.norm(e)
     v_c = jnp.maximum(-jnp.dot(jnp.asarray(case.flow.velocity, dtype=float), e), 0.0)
     tip2 = (case.omega * case.rotor.radius) ** 2
 
@@ -400,6 +369,7 @@ def solve_wake(case, Y0=None, method=DEFAULT_METHOD, tol=1e-10, maxiter=None,
     ``maxiter`` defaults to :func:`default_iterations`;
     ``far_rows`` rows of far wake beyond the free rows (eq. 14.9; 0: the march's truncated
     wake)."""
+    case = free_case(case)
     if maxiter is None:
         maxiter = default_iterations(method)
     if Y0 is None:
@@ -435,6 +405,7 @@ def solve_case_free(case, Y0=None, tol=1e-10, method=DEFAULT_METHOD, maxiter=Non
     """The periodic free wake and the solution on it: ``(Solution, report)`` (jit-able,
     differentiable). The solution's wake holds ``case.wake_rows + far_rows`` rows. See
     :func:`solve_wake`."""
+    case = free_case(case)
     Y, rep = solve_wake(case, Y0, method, tol, maxiter, far_rows=far_rows)
     times = harmonic.instance_times(case.harmonics, case.omega)
     X = extended_nodes(case, full_nodes(case, times, Y), far_rows)

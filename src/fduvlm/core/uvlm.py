@@ -25,7 +25,8 @@ class Solution:
     time[M]; gamma[M, P] bound ring circulations at the instances; gamma_hat[M, P] their
     Fourier coefficients (eq. 2.1 layout); gamma_wake[M, nw, nte]; force, moment [M, 3];
     coefficients / fourier / mean: dicts of [M], [M] and scalars; bound_nodes[M, Nn, 3]
-    ring nodes; wake_nodes[M, Nw, 3].
+    ring nodes; wake_nodes[M, Nw, 3]; wake_thrust: the thrust coefficient a rotor's inflow
+    wake was built for (eq. 15.5; equal to mean CT at the root, 0 for the freestream wake).
     """
 
     time: jnp.ndarray
@@ -39,17 +40,19 @@ class Solution:
     mean: dict
     bound_nodes: jnp.ndarray
     wake_nodes: jnp.ndarray
+    wake_thrust: jnp.ndarray = 0.0
 
 
-def assemble(case, wake=None):
+def assemble(case, wake=None, thrust=None):
     """Geometry, wake, weights, AIC and right-hand side of eq. 7.3 for all instances.
 
     ``wake[M, Nw, 3]``: wake nodes given explicitly (the periodic free wake, theory sec. 14);
-    None: the case's own prescribed or shaped wake (eq. 6.1 / 13.3)."""
+    None: the case's own prescribed, inflow (for the thrust coefficient ``thrust``, eq.
+    15.1) or shaped wake (eq. 6.1 / 13.3)."""
     top = case_topology(case)
     times = harmonic.instance_times(case.harmonics, case.omega)
     geo, geo_dot = bound_states(case, times)
-    wn = wake_nodes(case, times) if wake is None else wake
+    wn = wake_nodes(case, times, thrust) if wake is None else wake
     W = shed_weights(case, times)
     A, C = influence(case, top, geo, wn, W)
     b = rhs(case, geo, geo_dot)
@@ -75,8 +78,15 @@ def loads(case, top, geo, geo_dot, wake, W, G):
 
 def solve_case(case, wake=None) -> Solution:
     """Solve a :class:`~fduvlm.core.case.Case` (jit-able, differentiable); ``wake[M, Nw, 3]``
-    replaces the case's wake geometry when given (see :func:`assemble`)."""
-    s = assemble(case, wake)
+    replaces the case's wake geometry when given (see :func:`assemble`). A rotor with an
+    inflow wake model (theory sec. 15) is solved with its wake consistent with its thrust:
+    the root of eq. 15.5 (secant iterations, each a solve; implicit-function derivatives)."""
+    thrust = None
+    if wake is None and case.wake_shape is None and case.wake_model != "freestream":
+        from .inflow import wake_thrust
+
+        thrust = wake_thrust(case)
+    s = assemble(case, wake, thrust)
     top = s["top"]
     N = case.harmonics
     G = harmonic_solve(s["A"], s["C"], jnp.asarray(top.te), s["b"])
@@ -84,4 +94,5 @@ def solve_case(case, wake=None) -> Solution:
     four = {k: harmonic.to_fourier(v, N) for k, v in coef.items()}
     mean = {k: v[0] for k, v in four.items()}
     return Solution(s["times"], G, harmonic.to_fourier(G, N), Gw, force, moment, coef, four,
-                    mean, s["geo"]["nodes"], s["wake"])
+                    mean, s["geo"]["nodes"], s["wake"],
+                    jnp.asarray(0.0) if thrust is None else thrust)

@@ -21,10 +21,19 @@ def trailing_edge(surface, t, omega):
     return ring_nodes(surface.nodes_at(t, omega))[-1]
 
 
-def prescribed_wake(surface, times, dt, nw: int, omega, v_inf):
+def wake_ages(case):
+    """Age of every wake node row in steps ``[nw_total + 1]`` (numpy): ``0 .. wake_rows``,
+    then the ``far_rows`` rows of the far wake ``far_step`` steps apart (eq. 15.6)."""
+    near = np.arange(case.wake_rows + 1, dtype=float)
+    far = case.wake_rows + case.far_step * np.arange(1, (case.far_rows or 0) + 1, dtype=float)
+    return np.concatenate([near, far])
+
+
+def prescribed_wake(surface, times, dt, ages, omega, v_inf):
     """Wake nodes ``[M, nw+1, ns+1, 3]``: ``X_w(eta, s, t) = f(s, t - eta dt) + v_inf eta dt``
-    (eq. 6.1), the convected history of the trailing edge."""
-    eta = jnp.arange(nw + 1)
+    (eq. 6.1), the convected history of the trailing edge; ``ages`` the node rows' ages eta
+    in steps (``[nw+1]``, see :func:`wake_ages`) or the row count nw (ages ``0..nw``)."""
+    eta = jnp.arange(ages + 1) if isinstance(ages, int) else jnp.asarray(ages)
     tau = times[:, None] - eta[None, :] * dt  # [M, nw+1]
     f = jax.vmap(jax.vmap(lambda tt: trailing_edge(surface, tt, omega)))(tau)
     return f + (eta * dt)[None, :, None, None] * jnp.asarray(v_inf, dtype=f.dtype)

@@ -48,9 +48,17 @@ class UVLMGroup(om.Group):
         if ff is None:
             ff = shaped(case)
         free = self.options["free_wake"]
-        if free and shaped(case):
-            from ..errors import FduvlmInputError
+        from ..errors import FduvlmInputError
 
+        if not free and not shaped(case) and (case.wake_model != "freestream"
+                                              or case.far_rows):
+            raise FduvlmInputError(
+                "case.inflow", case.wake_model,
+                "the staged group builds the prescribed (freestream) wake; a rotor inflow "
+                "wake (theory sec. 15) needs its thrust iteration, which the stages do not "
+                "hold yet: give the case inflow = 'freestream' and far_rows = 0, a wake "
+                "shape (force-free), or free_wake = True")
+        if free and shaped(case):
             raise FduvlmInputError("free_wake", True, "the periodic free wake replaces the "
                                    "case's wake shape: give a case with wake_shape = None")
         wake = (("wake_geometry", FreeWakeComp, dict(self.options["free_wake_options"] or {}))

@@ -205,6 +205,13 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
     case.validate()
     periods = check_int("solver.periods", periods, 1)
     check_choice("wake.model", wake, ("prescribed", "free"))
+    if wake == "prescribed" and (case.wake_model != "freestream" or case.far_rows):
+        raise FduvlmInputError(
+            "wake.inflow", case.wake_model,
+            "the marching twin convects its prescribed wake with the freestream only: give "
+            "the case inflow = 'freestream' and far_rows = 0, or march the free wake")
+    if wake == "free":  # the free march needs no model wake
+        case = case.replace(inflow="freestream", wake_model="freestream", far_rows=0)
     if ramp_periods < 0 or not math.isfinite(ramp_periods):
         raise FduvlmInputError("solver.ramp_periods", ramp_periods, "must be >= 0")
     spp = _steps_per_period(case) if case.moving else None

@@ -1,0 +1,267 @@
+"""Rotor wakes that carry their own induced inflow (theory sec. 15), pure JAX.
+
+The prescribed wake (eq. 6.1) moves with the freestream only; a rotor in hover, slow climb or
+edgewise flight would leave it in (or near) the disk plane, and its thrust would depend on the
+wake length. Two models displace it by the rotor's own inflow, both written for a wake built
+for a thrust coefficient ``c`` (eq. 15.1-15.4):
+
+* ``"landgrebe"`` (hover and slow axial climb): Landgrebe's generalized wake - tip-vortex
+  contraction ``r/R = A + (1 - A) exp(-Lambda psi)``, descent ``k1 psi`` to the first blade
+  passage and ``k2`` beyond it, the inboard sheet descending in proportion to ``r/R``;
+* ``"momentum"`` (edgewise / skewed flight, and the free wake's start, eq. 14.8): uniform
+  Glauert inflow ``v_i = c (Omega R)^2 / (2 sqrt(V_p^2 + (V_c + v_i)^2))``, developing to
+  ``2 v_i`` below the disk, with stream-tube contraction.
+
+``c`` is the root of ``g(c) = c - CT(c)`` (eq. 15.5), the thrust of the harmonic solve on the
+wake built for ``c``: found by the secant method and differentiated by the implicit function
+theorem (``lax.custom_root``), so that the wake is consistent with the loads it gives.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import harmonic
+from .wake import prescribed_wake, wake_ages
+
+MODELS = ("auto", "freestream", "landgrebe", "momentum")
+LANDGREBE_A = 0.78  # Landgrebe (1972), tip-vortex contraction asymptote r/R
+DEFAULT_FAR_REVOLUTIONS = 10  # far wake of an inflow model (eq. 15.6), in revolutions
+DEFAULT_FAR_STEP = 3  # far rows are far_step steps apart
+_TINY = 1e-12
+START_LOADING = 0.06  # blade loading CT / sigma the thrust iteration starts from
+
+
+# --- which model (numpy, concrete values; eq. 15.7) ---------------------------------------
+
+
+def flight_ratios(velocity, axis, omega, radius):
+    """Climb ratio ``lambda_c = V_c / (Omega R)`` (``V_c = -v . e``, climb positive) and
+    in-plane advance ratio ``mu = |v - (v . e) e| / (Omega R)``."""
+    v = np.asarray(velocity, dtype=float)
+    e = np.asarray(axis, dtype=float)
+    e = e / np.linalg.norm(e)
+    tip = abs(float(omega)) * float(radius)
+    va = float(v @ e)
+    return -va / tip, float(np.linalg.norm(v - va * e)) / tip
+
+
+def choose(case):
+    """The wake model that ``inflow = "auto"`` stands for (eq. 15.7): wings and rotors whose
+    freestream carries the wake at least one radius along the axis per revolution
+    (``2 pi lambda_c >= 1``) keep the prescribed (freestream) wake; slower axial flight gets
+    Landgrebe's wake (``mu < 0.05``) and edgewise flight the momentum wake. A rotor in slow
+    descent (``-1 < 2 pi lambda_c < 0``: the vortex-ring state, where neither model holds)
+    is refused with what to set."""
+    from ..errors import FduvlmInputError
+
+    if case.rotor is None:
+        return "freestream"
+    lam_c, mu = flight_ratios(case.flow.velocity, case.rotor.axis, case.omega,
+                              case.rotor.radius)
+    if 2.0 * math.pi * lam_c >= 1.0:
+        return "freestream"
+    if lam_c < 0 and mu < 0.05:
+        if 2.0 * math.pi * lam_c <= -1.0:
+            return "freestream"
+        raise FduvlmInputError(
+            "flow.velocity", tuple(float(x) for x in np.asarray(case.flow.velocity, float)),
+            f"a rotor in slow axial descent (V_c / (Omega R) = {lam_c:.3g}) flies through its "
+            "own wake (vortex-ring state): no prescribed wake represents it. Set "
+            "inflow = 'freestream' to accept the freestream-convected wake, or solve the "
+            "periodic free wake (wake model 'free')")
+    return "landgrebe" if mu < 0.05 else "momentum"
+
+
+def default_far_rows(case, model):
+    """Far rows of an inflow model (eq. 15.6): ``DEFAULT_FAR_REVOLUTIONS`` revolutions at
+    ``DEFAULT_FAR_STEP`` steps a row; none for the freestream wake."""
+    if model == "freestream":
+        return 0
+    T = 2.0 * math.pi / abs(float(case.omega))
+    return int(math.ceil(DEFAULT_FAR_REVOLUTIONS * T / (case.far_step * float(case.dt))))
+
+
+# --- geometry of the displaced wake (eq. 15.1-15.4) ---------------------------------------
+
+
+def _axes(case):
+    e = jnp.asarray(case.rotor.axis, dtype=float)
+    e = e / jnp.linalg.norm(e)
+    v = jnp.asarray(case.flow.velocity, dtype=float)
+    v_c = -jnp.dot(v, e)
+    v_p = v + v_c * e  # in-plane part of the freestream
+    return jnp.asarray(case.rotor.hub, dtype=float), e, v_c, v_p
+
+
+def solidity(case):
+    """Thrust-weighted solidity ``sigma = N_b c_mean / (pi R)`` from the blades' chords."""
+    chords = []
+    for s in case.surfaces:
+        g = s.geometry
+        c0 = getattr(g, "chord", None)
+        if c0 is None:
+            return case.reference.area / (jnp.pi * case.rotor.radius**2)
+        ct = c0 if getattr(g, "tip_chord", None) is None else g.tip_chord
+        chords.append(0.5 * (c0 + ct))
+    return sum(chords) / (jnp.pi * case.rotor.radius)
+
+
+def blade_twist_deg(case):
+    """Linear twist of the first blade, tip minus root, in degrees (0 if not a blade)."""
+    return jnp.degrees(getattr(case.surfaces[0].geometry, "twist", 0.0))
+
+
+def displaced(case, times, kappa, depth, radial_descent=False):
+    """The prescribed wake of every surface with the rotor's inflow (eq. 15.1): a node of
+    age ``a`` (steps) keeps its freestream path, its distance from the hub line that moves
+    with the in-plane freestream is scaled by ``kappa[a]`` and it is moved ``depth[a]``
+    along ``-axis`` (times ``r / R`` for ``radial_descent``, Landgrebe's inboard sheet).
+    ``kappa, depth [nw+1]``; returns nodes ``[M, Nw, 3]``."""
+    o, e, _, v_p = _axes(case)
+    ages = jnp.asarray(wake_ages(case))
+    R = case.rotor.radius
+    out = []
+    for s in case.surfaces:
+        X = prescribed_wake(s, times, case.dt, ages, case.omega, case.flow.velocity)
+        drift = (ages * case.dt)[None, :, None, None] * v_p
+        q = X - o - drift
+        a = jnp.sum(q * e, -1, keepdims=True)
+        perp = q - a * e
+        d = depth[None, :, None, None]
+        if radial_descent:
+            d = d * jnp.linalg.norm(perp, axis=-1, keepdims=True) / R
+        x = o + drift + kappa[None, :, None, None] * perp + (a - d) * e
+        out.append(x.reshape(times.shape[0], -1, 3))
+    return jnp.concatenate(out, axis=1)
+
+
+def landgrebe_shape(case, c):
+    """Landgrebe's tip-vortex contraction ``kappa`` and descent ``depth`` (m) at the node
+    ages for thrust coefficient ``c`` (eq. 15.2): wake age ``psi = |Omega| a dt``,
+    ``kappa = A + (1 - A) exp(-Lambda psi)``, ``Lambda = 0.145 + 27 c``,
+    ``depth / R = -k1 psi`` (``psi <= 2 pi / N_b``), ``-k1 2 pi / N_b - k2 (psi - 2 pi / N_b)``
+    beyond, ``k1 = -0.25 (c / sigma + 0.001 theta_tw)``,
+    ``k2 = -(1.41 + 0.0141 theta_tw) sqrt(c / 2)`` (``theta_tw`` in degrees)."""
+    ages = jnp.asarray(wake_ages(case))
+    psi = jnp.abs(case.omega) * ages * case.dt
+    cp = jnp.maximum(c, 0.0)
+    tw = blade_twist_deg(case)
+    k1 = -0.25 * (cp / solidity(case) + 0.001 * tw)
+    k2 = -(1.41 + 0.0141 * tw) * jnp.sqrt(cp / 2.0 + _TINY**2)
+    p1 = 2.0 * jnp.pi / len(case.surfaces)
+    z = jnp.where(psi <= p1, k1 * psi, k1 * p1 + k2 * (psi - p1))
+    kappa = LANDGREBE_A + (1.0 - LANDGREBE_A) * jnp.exp(-(0.145 + 27.0 * cp) * psi)
+    return kappa, -z * case.rotor.radius
+
+
+def glauert_inflow(case, c, iterations=30):
+    """Induced velocity ``v_i`` (m/s) at the disk for thrust coefficient ``c`` (eq. 15.3):
+    ``2 v_i sqrt(V_p^2 + (V_c + v_i)^2) = c (Omega R)^2`` (``V_c >= 0``), by Newton's method
+    from the hover value, which lies above the root; hover ``sqrt(c/2) Omega R``."""
+    _, _, v_c, v_p = _axes(case)
+    v_c = jnp.maximum(v_c, 0.0)
+    vp2 = jnp.sum(v_p**2)
+    rhs = jnp.maximum(c, 0.0) * (case.omega * case.rotor.radius) ** 2
+
+    def body(_, v):
+        s = jnp.sqrt(vp2 + (v_c + v) ** 2 + _TINY)
+        f = 2.0 * v * s - rhs
+        df = 2.0 * s + 2.0 * v * (v_c + v) / s
+        return jnp.maximum(v - f / df, 0.0)
+
+    return jax.lax.fori_loop(0, iterations, body, jnp.sqrt(rhs / 2.0 + _TINY))
+
+
+def momentum_shape(case, v_i, n_sub=8):
+    """Actuator-disk contraction and descent for induced velocity ``v_i`` (eq. 14.8 / 15.4):
+    ``dz/ds = V_c + v(z)``, ``v(z) = v_i (1 + z / sqrt(R^2 + z^2))`` integrated with ``n_sub``
+    sub-steps per step of age, ``kappa = sqrt((V_c + v_i) / (V_c + v(z)))``, and the induced
+    part of the depth (the freestream part is already in the prescribed wake)."""
+    _, _, v_c, _ = _axes(case)
+    v_c = jnp.maximum(v_c, 0.0)
+    v_i = jnp.maximum(v_i, 0.0)
+    R = case.rotor.radius
+    ages = jnp.asarray(wake_ages(case))
+    gaps = jnp.diff(ages) * case.dt
+
+    def step(z, h):
+        def sub(zz, _):
+            return zz + h / n_sub * (v_c + v_i * (1 + zz / jnp.sqrt(R**2 + zz**2))), None
+
+        z1, _ = jax.lax.scan(sub, z, None, length=n_sub)
+        return z1, z1
+
+    _, z = jax.lax.scan(step, jnp.asarray(0.0), gaps)
+    z = jnp.concatenate([jnp.zeros(1), z])
+    v_z = v_i * (1 + z / jnp.sqrt(R**2 + z**2))
+    kappa = jnp.sqrt((v_c + v_i) / jnp.maximum(v_c + v_z, 1e-300))
+    kappa = jnp.where(v_c + v_i > 0, kappa, 1.0)
+    return kappa, z - v_c * ages * case.dt
+
+
+def momentum_wake(case, v_i):
+    """Wake nodes ``[M, Nw, 3]`` of the momentum model for induced velocity ``v_i``."""
+    times = harmonic.instance_times(case.harmonics, case.omega)
+    kappa, depth = momentum_shape(case, v_i)
+    return displaced(case, times, kappa, depth)
+
+
+def inflow_wake(case, times, c):
+    """Wake nodes ``[M, Nw, 3]`` of the case's inflow model for thrust coefficient ``c``."""
+    if case.wake_model == "landgrebe":
+        kappa, depth = landgrebe_shape(case, c)
+        return displaced(case, times, kappa, depth, radial_descent=True)
+    kappa, depth = momentum_shape(case, glauert_inflow(case, c))
+    return displaced(case, times, kappa, depth)
+
+
+# --- the consistent thrust (eq. 15.5) -----------------------------------------------------
+
+
+def wake_thrust(case, tol=1e-12, maxiter=30):
+    """The root ``c`` of ``g(c) = c - CT(c)`` (eq. 15.5): secant iterations from a blade
+    loading ``c / sigma = 0.06``, each step kept within a factor 4 of the last (the thrust
+    stays positive: an in-plane wake, c <= 0, is the degenerate case this model replaces),
+    in a ``lax.while_loop``; derivatives by the implicit function
+    theorem (``lax.custom_root``: one scalar tangent ``dg/dc`` per pass)."""
+    from .uvlm import solve_case
+
+    times = harmonic.instance_times(case.harmonics, case.omega)
+
+    def ct(c):
+        return solve_case(case, wake=inflow_wake(case, times, c)).mean["CT"]
+
+    def g(c):
+        return c - ct(c)
+
+    def secant(f, c0):
+        f0 = f(c0)
+        c1 = jnp.clip(c0 - f0, 0.25 * c0, 4.0 * c0)  # a fixed-point step, c1 = CT(c0)
+        f1 = f(c1)
+
+        def cond(s):
+            c_a, f_a, c_b, f_b, k = s
+            return (k < maxiter) & (jnp.abs(f_b) > tol * jnp.maximum(jnp.abs(c_b), 1e-6))
+
+        def body(s):
+            c_a, f_a, c_b, f_b, k = s
+            den = f_b - f_a
+            safe = jnp.abs(den) > 1e-300
+            c_n = jnp.where(safe, c_b - f_b * (c_b - c_a) / jnp.where(safe, den, 1.0),
+                            c_b - f_b)
+            c_n = jnp.clip(c_n, 0.25 * c_b, 4.0 * c_b)  # thrust stays positive
+            return c_b, f_b, c_n, f(c_n), k + 1
+
+        out = jax.lax.while_loop(cond, body, (c0, f0, c1, f1, jnp.asarray(0)))
+        return out[2]
+
+    def tangent_solve(lin, y):
+        return y / lin(jnp.ones_like(y))
+
+    c0 = jax.lax.stop_gradient(START_LOADING * solidity(case))
+    return jax.lax.custom_root(g, c0, secant, tangent_solve)

@@ -1,0 +1,126 @@
+"""Rotor wakes that carry their own inflow (theory sec. 15): hover thrust independent of the
+wake length, against blade-element momentum theory, consistent with its own loads, with
+implicit-function gradients; the rule that picks the model; no in-plane wake in silence."""
+
+import math
+
+import jax
+import pytest
+
+import fduvlm as f
+from fduvlm.analytic import bemt_thrust_coefficient
+from fduvlm.cases import plunging_wing_case, rotor_case
+from fduvlm.core import inflow
+from fduvlm.errors import FduvlmInputError
+from fduvlm.reference import march
+
+OMEGA = 20.0
+DT = 2 * math.pi / OMEGA / 36  # 10 deg of azimuth a step
+
+
+def _hover(theta_deg, revs=2, **kw):
+    return rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(theta_deg),
+                      omega=OMEGA, advance_ratio=0.0, nc=2, ns=8, harmonics=0,
+                      rows=36 * revs, dt=DT, **kw)
+
+
+@pytest.fixture(scope="module")
+def hover_ct():
+    """Mean CT of the 2-blade hover rotor (2 x 8 panels, N = 0) at theta 8 and 12 deg with
+    2 revolutions of near wake (plus the default far wake)."""
+    out = {}
+    for th in (8.0, 12.0):
+        res = f.solve(_hover(th))
+        assert res.extra["wake"]["inflow"] == "landgrebe"
+        assert res.extra["wake"]["converged"]
+        out[th] = res.mean["CT"]
+    return out
+
+
+@pytest.mark.slow
+def test_hover_thrust_does_not_depend_on_wake_length(hover_ct):
+    """2 -> 12 revolutions of near wake changes CT by < 1% (the freestream wake of a
+    hovering rotor lies in the disk: its CT fell 3x over the same range, issue 11)."""
+    long = f.solve(_hover(8.0, revs=12)).mean["CT"]
+    assert abs(long - hover_ct[8.0]) / long < 0.01
+
+
+@pytest.mark.slow
+def test_hover_thrust_against_blade_element_momentum(hover_ct):
+    """Hover CT against BEMT with Prandtl's tip loss. The lattice sits above BEMT by about as
+    much as it does in fast axial climb, where the wake is the freestream helix and no inflow
+    model enters (theta 20 deg, lambda_c = 0.2: +12.8% at 2 x 8 panels): the hover model adds
+    less than 5% to the lattice's own difference from BEMT."""
+    climb = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(20.0), omega=OMEGA,
+                       advance_ratio=0.2, nc=2, ns=8, harmonics=0, rows=36 * 8, dt=DT)
+    assert climb.wake_model == "freestream"
+    gap_climb = f.solve(climb).mean["CT"] / bemt_thrust_coefficient(
+        math.radians(20.0), 2, 0.1, climb_ratio=0.2)
+    for th, ct in hover_ct.items():
+        gap = ct / bemt_thrust_coefficient(math.radians(th), 2, 0.1)
+        assert 1.0 < gap < 1.16, (th, gap)
+        assert abs(gap / gap_climb - 1.0) < 0.05, (th, gap, gap_climb)
+
+
+@pytest.mark.slow
+def test_inflow_wake_is_consistent_and_differentiable():
+    """The wake's thrust equals the solved mean CT (eq. 15.5), and d CT / d pitch through the
+    thrust root (implicit function theorem) equals a central difference of converged solves."""
+    def case_of(pitch):
+        return rotor_case(radius=1.0, chord=0.1, blades=2, pitch=pitch, omega=OMEGA,
+                          advance_ratio=0.0, nc=1, ns=4, harmonics=0, rows=18, dt=2 * DT,
+                          far_rows=24)
+
+    @jax.jit
+    def ct(pitch):
+        sol = f.solve_case(case_of(pitch))
+        return sol.mean["CT"], sol.wake_thrust
+
+    p0, h = math.radians(8.0), 1e-4
+    c, c_wake = ct(p0)
+    assert abs(float(c) - float(c_wake)) < 1e-12
+    g = jax.grad(lambda p: ct(p)[0])(p0)
+    fd = (ct(p0 + h)[0] - ct(p0 - h)[0]) / (2 * h)
+    assert abs(float(g) - float(fd)) < 1e-6 * abs(float(fd))
+
+
+def test_auto_rule_picks_the_wake_model():
+    """Eq. 15.7: freestream where it carries the wake a radius a revolution along the axis,
+    Landgrebe in hover and slow climb, momentum edgewise, an error in slow descent."""
+    def model(mu, flow="axial"):
+        return rotor_case(advance_ratio=mu, flow=flow, rows=4).wake_model
+
+    assert model(0.313) == "freestream"  # the paper's rotor: unchanged
+    assert model(0.0) == model(0.1) == "landgrebe"
+    assert model(0.1, "edgewise") == "momentum"
+    assert model(-0.5) == "freestream"  # fast descent: the freestream takes the wake up
+    with pytest.raises(FduvlmInputError, match="flow.velocity.*vortex-ring"):
+        rotor_case(advance_ratio=-0.05, rows=4)
+    slow_descent = rotor_case(advance_ratio=-0.05, rows=4, inflow="freestream")
+    assert slow_descent.wake_model == "freestream"
+    wing = plunging_wing_case(harmonics=1, nc=1, ns=2, rows=4)
+    assert wing.wake_model == "freestream" and wing.far_rows == 0
+    hover = rotor_case(advance_ratio=0.0, rows=72)
+    assert hover.far_rows == inflow.default_far_rows(hover, "landgrebe") > 0
+    # a concrete change of the flow chooses again
+    assert hover.replace(flow=f.Flow((0.0, 0.0, -5.0))).wake_model == "freestream"
+
+
+def test_inflow_models_need_a_rotor_and_the_march_refuses_them():
+    with pytest.raises(FduvlmInputError, match="wake.inflow"):
+        plunging_wing_case(harmonics=1, nc=1, ns=2, rows=4).replace(
+            inflow="landgrebe").validate()
+    hover = rotor_case(advance_ratio=0.0, nc=1, ns=2, rows=4, harmonics=0)
+    with pytest.raises(FduvlmInputError, match="wake.inflow"):
+        march(hover, periods=1)
+
+
+def test_zero_harmonics_on_a_moving_wing_is_refused():
+    """N = 0 solves one instant: a moving wing must ask for harmonics; a rotor in axial flow
+    is steady in its own frame and may use N = 0."""
+    case = plunging_wing_case(harmonics=1, nc=1, ns=2, rows=4).replace(harmonics=0)
+    with pytest.raises(FduvlmInputError, match="solver.harmonics.*moving"):
+        case.validate()
+    rotor_case(advance_ratio=0.313, harmonics=0, rows=4).validate()
+    with pytest.raises(FduvlmInputError, match="solver.harmonics"):
+        rotor_case(advance_ratio=0.1, flow="edgewise", harmonics=0, rows=4).validate()

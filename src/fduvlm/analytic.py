@@ -34,6 +34,15 @@ def garrick_thrust_coefficient(k, h_over_c):
     return 4.0 * np.pi * k**2 * h_over_c**2 * (C.real**2 + C.imag**2)
 
 
+def garrick_power_coefficient(k, h_over_c):
+    """Mean input power coefficient ``CPin = P / (q c U)`` of a 2-D plate in pure plunge
+    ``h sin wt`` (Garrick 1936, eq. 10.3a): the work rate against the lift,
+    ``P = -mean(L zdot) = q c U 4 pi k^2 (h/c)^2 F``; the propulsive efficiency is
+    ``CT / CPin = (F^2 + G^2) / F`` (1 as k -> 0, 1/2 as k -> infinity)."""
+    C = theodorsen(k)
+    return 4.0 * np.pi * k**2 * h_over_c**2 * C.real
+
+
 def elliptic_lift_slope(aspect_ratio):
     """Prandtl lifting-line lift slope of an elliptic wing, ``2 pi AR / (AR + 2)``."""
     return 2.0 * np.pi * aspect_ratio / (aspect_ratio + 2.0)

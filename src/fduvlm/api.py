@@ -105,14 +105,23 @@ class Results:
         return out
 
     def summary(self):
+        """One line per coefficient (mean and first-harmonic amplitude; rotors print CT, CQ,
+        CP, wings CL, CD, CY, Cm, CPin), the performance figures, the wake and wall times."""
         lines = [f"{self.name}: method={self.method}, N={self.harmonics} "
                  f"({2 * self.harmonics + 1} instances), omega={self.omega:.6g} rad/s"]
-        for k, v in self.mean.items():
+        rotor = "CT" in self.mean
+        names = ("CT", "CQ", "CP") if rotor else tuple(k for k in self.mean if k in WING_NAMES)
+        for k in names:
+            v = self.mean[k]
             amp = 0.0
             f = np.asarray(self.fourier[k])
             if self.harmonics:
                 amp = float(np.hypot(f[1], f[2]))
-            lines.append(f"  {k:>3}: mean {float(v): .6e}   1st-harmonic amplitude {amp:.6e}")
+            lines.append(f"  {k:>4}: mean {float(v): .6e}   1st-harmonic amplitude {amp:.6e}")
+        perf = self.extra.get("performance", {})
+        if perf:
+            lines.append("  " + ", ".join(f"{k.replace('_', ' ')} {v:.4g}"
+                                          for k, v in perf.items()))
         wk = self.extra.get("wake", {})
         if wk.get("model") == "prescribed" and wk.get("inflow", "freestream") != "freestream":
             lines.append(f"  rotor wake: {wk['inflow']} (theory sec. 15), {wk['rows']} rows + "
@@ -124,6 +133,32 @@ class Results:
             lines.append(f"  wall time: total {w.get('total', 0):.3f} s, compile "
                          f"{w.get('compile', 0):.3f} s, solve {w.get('solve', 0):.4f} s")
         return "\n".join(lines)
+
+
+WING_NAMES = ("CL", "CD", "CY", "Cm", "CPin")
+UNITS = {"time": "s", "period": "s", "omega": "rad/s", "dt": "s", "force": "N",
+         "moment": "N m (about reference.point)", "circulation": "m^2/s",
+         "coefficients": "1 (eq. 8.3-8.7)", "wall_time_s": "s", "wake_nodes": "m"}
+
+
+def performance(case, mean):
+    """Period-mean performance figures (theory eq. 8.8): for a moving wing the propulsive
+    efficiency ``eta = -CD / CPin`` (thrust power over the input power of the motion) where
+    it thrusts; for a rotor the hover figure of merit ``FM = CT^1.5 / (sqrt(2) CP)`` and, in
+    axial climb, the climb efficiency ``CT lambda_c / CP``."""
+    out = {}
+    if case.rotor is not None:
+        ct, cp = mean["CT"], mean["CP"]
+        if ct > 0 and cp > 0:
+            out["figure_of_merit"] = float(ct**1.5 / (np.sqrt(2.0) * cp))
+            e = np.asarray(case.rotor.axis, float)
+            lam_c = -float(np.asarray(case.flow.velocity, float) @ (e / np.linalg.norm(e))) / (
+                abs(float(case.omega)) * float(case.rotor.radius))
+            if lam_c > 0:
+                out["climb_efficiency"] = float(ct * lam_c / cp)
+    elif case.moving and mean["CPin"] > 0 and mean["CD"] < 0:
+        out["propulsive_efficiency"] = float(-mean["CD"] / mean["CPin"])
+    return out
 
 
 def results_from_solution(case, sol, name="case", wall=None, extra=None):
@@ -218,6 +253,10 @@ def checked_results(case, sol, name="case", extra=None):
     finite_or_raise("circulation", sol.gamma)
     finite_or_raise("forces", sol.force)
     extra = dict(extra or {})
+    perf = performance(case, {k: float(v) for k, v in sol.mean.items()})
+    if perf:
+        extra["performance"] = perf
+    extra["units"] = UNITS
     if "wake" not in extra:
         extra["wake"] = wake_report(case, sol)
     return results_from_solution(case, sol, name, extra={**flow_parameters(case), **extra})

@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 
 import fduvlm as f
-from fduvlm.analytic import garrick_thrust_coefficient, plunge_lift_amplitude
+from fduvlm.analytic import (
+    garrick_power_coefficient,
+    garrick_thrust_coefficient,
+    plunge_lift_amplitude,
+)
 from fduvlm.cases import plunging_wing_case, rotor_case
 
 
@@ -18,10 +22,13 @@ def _cl_hat(sol):
 
 @pytest.mark.slow
 def test_plunging_wing_approaches_theodorsen_and_garrick_with_aspect_ratio():
+    """Lift amplitude and phase (Theodorsen), mean thrust, input power and propulsive
+    efficiency (Garrick, eq. 10.3-10.3a) approached as the aspect ratio grows."""
     k, h = 0.5, 0.01
     ref = plunge_lift_amplitude(k, h)
     ct_ref = garrick_thrust_coefficient(k, h)
-    amp_err, ph_err, ct = [], [], []
+    cp_ref = garrick_power_coefficient(k, h)
+    amp_err, ph_err, ct, cp = [], [], [], []
     for AR in (2.0, 6.0, 30.0):
         # wake panel matched to the chordwise panel (|v| dt = c / nc), 4 periods of wake
         case = plunging_wing_case(span=AR, chord=1.0, amplitude=h, k=k, velocity=1.0, nc=8,
@@ -31,11 +38,15 @@ def test_plunging_wing_approaches_theodorsen_and_garrick_with_aspect_ratio():
         amp_err.append(abs(abs(c) / abs(ref) - 1))
         ph_err.append(abs(math.degrees(np.angle(c / ref))))
         ct.append(-float(s.mean["CD"]))
+        cp.append(float(s.mean["CPin"]))
     assert amp_err[-1] < amp_err[0] and ph_err[-1] < ph_err[0]
     assert amp_err[-1] < 0.03, amp_err
     assert ph_err[-1] < 4.0, ph_err
     assert ct[0] < ct[1] < ct[2]
     assert abs(ct[-1] / ct_ref - 1) < 0.08, (ct, ct_ref)
+    assert abs(cp[-1] / cp_ref - 1) < 0.08, (cp, cp_ref)
+    assert abs((ct[-1] / cp[-1]) / (ct_ref / cp_ref) - 1) < 0.08, (ct, cp)
+    print("AR 2, 6, 30: CT", ct, "CPin", cp, "Garrick", ct_ref, cp_ref)
 
 
 def test_steady_case_has_vanishing_harmonics():
@@ -84,6 +95,11 @@ def test_axial_rotor_is_steady_in_time_and_blades_share_the_load():
     np.testing.assert_allclose(G[1], G[0], rtol=1e-8)
     np.testing.assert_allclose(G[2], G[0], rtol=1e-8)
     np.testing.assert_allclose(s.mean["CP"], s.mean["CQ"], rtol=1e-12)
+    # the input power of the motion (eq. 8.7) is the shaft power Omega Q, instance by instance
+    v = float(np.linalg.norm(case.flow.velocity))
+    p_in = np.asarray(s.coefficients["CPin"]) * 0.5 * 1.225 * v**3 * case.reference.area
+    p_shaft = np.asarray(s.coefficients["CP"]) * 1.225 * math.pi * 20.0**3
+    np.testing.assert_allclose(p_in, p_shaft, rtol=1e-11)
 
 
 def test_edgewise_rotor_has_periodic_thrust_variation():

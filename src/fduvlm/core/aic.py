@@ -85,6 +85,18 @@ def join_grids(grids):
     return jnp.concatenate([g.reshape(g.shape[:-3] + (-1, 3)) for g in grids], axis=-2)
 
 
+def ring_centroids(top: Topology, nodes):
+    """Centroid of every bound ring ``[..., P, 3]`` (the mean of its four corners) from the
+    ring nodes ``[..., Nn, 3]``: positions, or velocities (it is linear)."""
+    out = []
+    for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True):
+        R = nodes[..., sl, :].reshape(nodes.shape[:-2] + (nc + 1, ns + 1, 3))
+        c = 0.25 * (R[..., :-1, :-1, :] + R[..., 1:, :-1, :] + R[..., :-1, 1:, :]
+                    + R[..., 1:, 1:, :])
+        out.append(c.reshape(nodes.shape[:-2] + (-1, 3)))
+    return jnp.concatenate(out, axis=-2)
+
+
 def case_topology(case) -> Topology:
     return topology(tuple((s.nc, s.ns) for s in case.surfaces), case.n_wake_rows)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .aic import lattice_velocity, segments
+from .aic import lattice_velocity, ring_centroids, segments
 from .geometry import rotor_frame
 
 
@@ -21,10 +21,12 @@ def _unit(v):
 
 
 def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
-    """Force and moment about ``reference.point`` at every instance (eq. 8.1-8.2).
+    """Force and moment about ``reference.point`` at every instance (eq. 8.1-8.2) and the
+    power the motion puts into the fluid (eq. 8.7),
+    ``P = -sum_seg F_seg . xdot(mid) - sum_ring F_ring . xdot(centroid)``.
 
     G[M, P], Gw[M, nw*nte] (wake ring circulation, global wake order), Gdot[M, P].
-    Returns (force[M, 3], moment[M, 3]).
+    Returns (force[M, 3], moment[M, 3], power[M]).
     """
     rho = case.flow.density
     v_inf = jnp.asarray(case.flow.velocity, dtype=float)
@@ -41,7 +43,9 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     force = jnp.sum(f_seg, axis=1) + jnp.sum(f_ring, axis=1)
     moment = jnp.sum(jnp.cross(mid - ref, f_seg), axis=1) + jnp.sum(
         jnp.cross(geo["centroid"] - ref, f_ring), axis=1)
-    return force, moment
+    power = -(jnp.sum(f_seg * mid_dot, axis=(1, 2))
+              + jnp.sum(f_ring * ring_centroids(top, geo_dot["nodes"]), axis=(1, 2)))
+    return force, moment, power
 
 
 def reference_speed(case):
@@ -69,8 +73,10 @@ def wind_axes(case):
     return drag, lift, side
 
 
-def coefficients(case, force, moment):
-    """Coefficients per instance from ``force[M,3]``, ``moment[M,3]`` (eq. 8.3-8.6)."""
+def coefficients(case, force, moment, power):
+    """Coefficients per instance from ``force[M,3]``, ``moment[M,3]`` and the input power
+    ``power[M]`` (eq. 8.3-8.7): ``CPin = P / (q S |v_ref|)`` (``q`` and ``|v_ref|`` of eq.
+    8.5: the rotor tip speed in hover)."""
     drag, lift, side = wind_axes(case)
     ref = case.reference
     q = 0.5 * case.flow.density * reference_speed(case) ** 2
@@ -79,6 +85,7 @@ def coefficients(case, force, moment):
         "CD": force @ drag / (q * ref.area),
         "CY": force @ side / (q * ref.area),
         "Cm": moment @ side / (q * ref.area * ref.chord),
+        "CPin": power / (q * ref.area * reference_speed(case)),
     }
     if case.rotor is not None:
         rot = case.rotor

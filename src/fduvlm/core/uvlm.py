@@ -71,9 +71,9 @@ def loads(case, top, geo, geo_dot, wake, W, G):
     (eq. 2.4). The one post-processing path of the solve and of the OpenMDAO loads stage."""
     Gw = shed_circulation(W, G, jnp.asarray(top.te))
     Gdot = harmonic.derivative_matrix(case.harmonics, case.omega) @ G
-    force, moment = forces_and_moments(case, top, geo, geo_dot, wake, G,
+    force, moment, power = forces_and_moments(case, top, geo, geo_dot, wake, G,
                                        Gw.reshape(G.shape[0], -1), Gdot)
-    return Gw, force, moment, coefficients(case, force, moment)
+    return Gw, force, moment, coefficients(case, force, moment, power)
 
 
 def solve_case(case, wake=None) -> Solution:

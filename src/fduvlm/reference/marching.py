@@ -113,7 +113,7 @@ def _step_fn(case, top, free, lu, t_ramp):
         gdot = jnp.where(n >= 2, (3 * G - 4 * g1 + g2) / (2 * dt),
                          jnp.where(n >= 1, (G - g1) / dt, G / dt))
         c1 = case.replace(flow=Flow(vin, case.flow.density))
-        force, moment = forces_and_moments(
+        force, moment, power = forces_and_moments(
             c1, top, jax.tree_util.tree_map(lambda x: x[None], geo),
             jax.tree_util.tree_map(lambda x: x[None], geo_dot), wn[None], G[None],
             gw_flat[None], gdot[None])
@@ -126,7 +126,8 @@ def _step_fn(case, top, free, lu, t_ramp):
             moved = wn + dt * vin
         mrows = wake_grids(top, moved)
         new_rows = [jnp.concatenate([r[:1], r[:-1]], 0) for r in mrows]  # row k <- row k-1
-        out = dict(gamma=G, force=force[0], moment=moment[0], wake_nodes=wn, wake_gamma=gw)
+        out = dict(gamma=G, force=force[0], moment=moment[0], power=power[0], wake_nodes=wn,
+                   wake_gamma=gw)
         return (join_grids(new_rows), gw_new, G, g1), out
 
     return step
@@ -179,6 +180,7 @@ class MarchResult:
     steps_per_period: int
     wall_time_s: dict = field(default_factory=dict)
     wake_rows: int = 0
+    power: np.ndarray | None = None  # input power of the motion per step (eq. 8.7)
 
 
 def _steps_per_period(case):
@@ -255,12 +257,13 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
     gamma = np.concatenate([np.asarray(h["gamma"]) for h in hist])
     force = np.concatenate([np.asarray(h["force"]) for h in hist])
     moment = np.concatenate([np.asarray(h["moment"]) for h in hist])
+    power = np.concatenate([np.asarray(h["power"]) for h in hist])
     if not (np.all(np.isfinite(gamma)) and np.all(np.isfinite(force))):
         raise FloatingPointError("time-marching produced non-finite values; increase the "
                                  "vortex core ([solver] core) or reduce dt")
     return MarchResult(np.arange(n_steps) * float(c.dt), gamma, force, moment,
                        np.asarray(hist[-1]["wake_nodes"]), np.asarray(hist[-1]["wake_gamma"]),
-                       spp, {"total": total, "compile": t_compile}, nw)
+                       spp, {"total": total, "compile": t_compile}, nw, power)
 
 
 def harmonic_fit(values, t, N, omega):
@@ -290,7 +293,7 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     derivative, so that the two differ only where their circulation and wake differ;
     "backward" keeps the loads of the march itself (12.2).
     """
-    from ..api import Results
+    from ..api import UNITS, Results, performance
 
     check_choice("solver.dgdt", dgdt, ("spectral", "backward"))
     periods, ramp = kw.get("periods", 5), kw.get("ramp_periods", 0.0)
@@ -303,13 +306,14 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     mr = march(case, **kw)
     spp = mr.steps_per_period
     sl = slice(len(mr.time) - spp, len(mr.time))
-    force, moment = mr.force[sl], mr.moment[sl]  # the march's own record stays as it ran
+    # the march's own record stays as it ran
+    force, moment, power = mr.force[sl], mr.moment[sl], mr.power[sl]
     if dgdt == "spectral" and case.moving:
         c = case.replace(wake_rows=mr.wake_rows)
-        force, moment = (np.asarray(x) for x in _period_loads(
+        force, moment, power = (np.asarray(x) for x in _period_loads(
             c, jnp.asarray(mr.time[sl]), jnp.asarray(mr.wake_nodes), jnp.asarray(mr.gamma[sl]),
             jnp.asarray(mr.wake_gamma.reshape(spp, -1))))
-    coef = coefficients(case, jnp.asarray(force), jnp.asarray(moment))
+    coef = coefficients(case, jnp.asarray(force), jnp.asarray(moment), jnp.asarray(power))
     coef = {k: np.asarray(v) for k, v in coef.items()}
     N = case.harmonics
     t_last = mr.time[sl]
@@ -335,7 +339,10 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
         bound_nodes=bn, wake_nodes=wn, surface_gamma=sg, surface_wake_gamma=swg,
         shapes=top.shapes, wake_rows=mr.wake_rows, dt=float(case.dt),
         extra={"periods": len(mr.time) // spp, "steps_per_period": spp,
-               "wake_model": kw.get("wake", "prescribed"), "dgdt": dgdt})
+               "wake_model": kw.get("wake", "prescribed"), "dgdt": dgdt, "units": UNITS})
+    perf = performance(case, res.mean)
+    if perf:
+        res.extra["performance"] = perf
     res.wall_time_s = {"total": time.perf_counter() - t0,
                        "compile": mr.wall_time_s["compile"],
                        "solve": mr.wall_time_s["total"] - mr.wall_time_s["compile"]}

@@ -1,0 +1,70 @@
+"""A hand-built Case takes the builders' defaults (theory 6.2): reference from the geometry,
+the wake step and length of the case, a user mesh's span from its nodes; the results say
+what was chosen."""
+
+import math
+
+import numpy as np
+import pytest
+
+import fduvlm as f
+from fduvlm.cases import plunging_wing_case, rotor_case, steady_wing_case
+from fduvlm.core.defaults import surface_reference
+
+
+def _same_defaults(a, b):
+    assert a.reference == b.reference
+    assert a.dt == pytest.approx(b.dt, rel=1e-15)
+    assert a.wake_rows == b.wake_rows
+
+
+def test_hand_built_wing_cases_equal_the_builders():
+    k, U = 0.5, 1.0
+    w = f.Wing(span=4.0, root_chord=1.0, nc=2, ns=4)
+    omega = 2 * k * U / 1.0
+    hand = f.Case((f.Surface(w, f.Plunge(0.05), "wing"),), f.Flow((U, 0.0, 0.0), 1.225),
+                  omega=omega, harmonics=1)
+    _same_defaults(hand, plunging_wing_case(span=4.0, chord=1.0, amplitude=0.05, k=k, nc=2,
+                                            ns=4, harmonics=1))
+    ws = f.Wing(span=6.0, root_chord=1.0, incidence=0.08, nc=2, ns=6)
+    hand_s = f.Case((f.Surface(ws, f.Steady(), "wing"),), f.Flow((10.0, 0.0, 0.0), 1.225))
+    built = steady_wing_case(span=6.0, chord=1.0, alpha=0.08, nc=2, ns=6)
+    _same_defaults(hand_s, built)
+    # the issue's AR-6 wing: CL 2.205 with the old Reference(1, 1, 1), now the builder's CL
+    assert f.solve(hand_s).mean["CL"] == pytest.approx(f.solve(built).mean["CL"], rel=1e-13)
+
+
+def test_hand_built_rotor_case_equals_the_builder():
+    built = rotor_case(advance_ratio=0.313, rows=None, nc=1, ns=4, harmonics=1)
+    hand = f.Case(tuple(s for s in built.surfaces), built.flow, rotor=built.rotor,
+                  omega=built.omega, harmonics=1)
+    _same_defaults(hand, built)
+    assert hand.wake_model == built.wake_model == "freestream"
+
+
+def test_user_mesh_reference_and_wake_length_from_its_nodes():
+    """A 15 m mesh wing: span, area and chord from the nodes, and a steady wake 50 spans long
+    (was 50 root chords: no span was found)."""
+    w = f.Wing(span=15.0, root_chord=1.5, tip_chord=0.75, sweep=0.2, dihedral=0.05, nc=2,
+               ns=8)
+    X = np.asarray(w.nodes())
+    mesh = f.MeshGeometry.from_array(X)
+    case = f.Case((f.Surface(mesh),), f.Flow((20.0, 0.0, 0.0), 1.225))
+    ref = case.reference
+    assert ref.span == pytest.approx(15.0, rel=1e-12)
+    # projected on the plane normal to 'up': the dihedral shrinks nothing in x-y
+    assert ref.area == pytest.approx(float(w.area), rel=1e-12)
+    assert ref.chord == pytest.approx(float(w.area) / 15.0, rel=1e-12)
+    assert case.wake_rows == 1 and case.dt * 20.0 == pytest.approx(50 * 15.0, rel=1e-12)
+    assert surface_reference((f.Surface(mesh),), (20.0, 0.0, 0.0)).span == ref.span
+
+
+def test_results_report_the_chosen_wake():
+    case = plunging_wing_case(span=3.0, nc=1, ns=2, harmonics=1)
+    res = f.solve(case)
+    d = res.to_dict()
+    assert d["wake"] == {"model": "prescribed", "inflow": "freestream",
+                         "rows": case.wake_rows, "far_rows": 0, "far_step": 3}
+    assert d["mesh"]["dt"] == pytest.approx(case.dt)
+    assert d["units"]["force"] == "N" and d["units"]["omega"] == "rad/s"
+    assert math.isfinite(d["mean"]["CPin"])

@@ -257,6 +257,10 @@ def checked_results(case, sol, name="case", extra=None):
     if perf:
         extra["performance"] = perf
     extra["units"] = UNITS
+    if case.rotor is not None:
+        extra["rotor"] = {"radius": float(case.rotor.radius),
+                          "hub": [float(x) for x in np.asarray(case.rotor.hub, float)],
+                          "axis": [float(x) for x in np.asarray(case.rotor.axis, float)]}
     if "wake" not in extra:
         extra["wake"] = wake_report(case, sol)
     return results_from_solution(case, sol, name, extra={**flow_parameters(case), **extra})

@@ -70,19 +70,32 @@ def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
     return res
 
 
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fduvlm")
+    except PackageNotFoundError:  # pragma: no cover - a source tree without metadata
+        return "unknown"
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="fduvlm", description=__doc__)
+    p.add_argument("--version", action="version", version=f"fduvlm {_version()}")
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="solve a TOML case file")
-    r.add_argument("case", help="path to CASE.toml")
-    r.add_argument("-o", "--output", default=None, help="output directory (default: ./NAME_out)")
-    r.add_argument("--no-vtk", action="store_true")
-    r.add_argument("--no-plots", action="store_true")
-    e = sub.add_parser("example", help="run a built-in case")
+    r.add_argument("case", help="path to CASE.toml (keys: docs/case_files.md)")
+    e = sub.add_parser("example", help="run a built-in case (omit the name to list them)")
     e.add_argument("name", nargs="?", help="built-in case name (omit to list them)")
-    e.add_argument("-o", "--output", default=None)
-    e.add_argument("--no-vtk", action="store_true")
-    e.add_argument("--no-plots", action="store_true")
+    for q, default in ((r, "./NAME_out"), (e, "./NAME_out")):
+        q.add_argument("-o", "--output", default=None,
+                       help=f"output directory (default: {default}, NAME the case file's stem)")
+        q.add_argument("--no-vtk", action="store_true",
+                       help="do not write the VTK files of the lattices (vtk/*.pvd)")
+        q.add_argument("--no-plots", action="store_true",
+                       help="do not draw coefficients.png and circulation.png")
+        q.add_argument("-q", "--quiet", action="store_true",
+                       help="print nothing but errors (results.json is still written)")
     args = p.parse_args(argv)
     from .cases import BUILTIN, builtin_case_path
 
@@ -96,7 +109,8 @@ def main(argv=None):
         else:
             path = args.case
             out = args.output or f"{Path(path).stem}_out"
-        run_case_file(path, out, vtk=not args.no_vtk, plots=not args.no_plots)
+        run_case_file(path, out, vtk=not args.no_vtk, plots=not args.no_plots,
+                      quiet=args.quiet)
     except FduvlmInputError as err:
         print(f"fduvlm: error: {err}", file=sys.stderr)
         return 2

@@ -26,16 +26,36 @@ def _save(fig, path, dpi=120):
     return Path(path)
 
 
+def _no_roundoff(ax, values):
+    """Plain tick labels, and a flat series (a steady case: harmonics at round-off) drawn
+    flat in a band of +-5% of its value, never its 1e-13 wiggle."""
+    ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+    v = np.asarray(values, dtype=float)
+    mid = float(np.mean(v))
+    if np.ptp(v) <= 1e-9 * max(abs(mid), 1e-300):
+        half = 0.05 * abs(mid) if mid != 0 else 1.0
+        ax.set_ylim(mid - half, mid + half)
+        return True
+    return False
+
+
 def plot_coefficients(results, path, names=None):
-    """Each coefficient's Fourier series over one period, with the instance values."""
+    """Each coefficient's Fourier series over one period, with the instance values; rotors
+    CT, CQ, CP, wings CL, CD, Cm and the input power CPin."""
     plt = _plt()
-    names = names or [n for n in ("CL", "CD", "Cm", "CT", "CQ", "CP") if n in results.fourier]
+    rotor = "CT" in results.fourier
+    default = ("CT", "CQ", "CP") if rotor else ("CL", "CD", "Cm", "CPin")
+    names = names or [n for n in default if n in results.fourier
+                      and (n != "CPin" or np.any(results.coefficients[n] != 0))]
     T = results.period
     t = np.linspace(0.0, T, 241)
     fig, axes = plt.subplots(len(names), 1, figsize=(7, 1.9 * len(names) + 0.6), sharex=True)
     axes = np.atleast_1d(axes)
     for ax, n in zip(axes, names, strict=True):
-        ax.plot(t / T, results.coefficient(n, t), "-", lw=1.5, label="Fourier series")
+        series = results.coefficient(n, t)
+        if _no_roundoff(ax, np.concatenate([series, results.coefficients[n]])):
+            series = np.full_like(series, results.mean[n])
+        ax.plot(t / T, series, "-", lw=1.5, label="Fourier series")
         ax.plot(results.time / T, results.coefficients[n], "o", ms=5, label="instances")
         ax.axhline(results.mean[n], color="0.6", lw=0.8, ls="--", label="period mean")
         ax.set_ylabel(n)
@@ -46,25 +66,54 @@ def plot_coefficients(results, path, names=None):
     return _save(fig, path)
 
 
+def spanwise_stations(results, k):
+    """Spanwise coordinate (m) of surface k's strip centres at instance 0: the distance r from
+    the rotor axis for a rotor, the lateral coordinate y for a wing; and its label."""
+    X = np.asarray(results.bound_nodes[k][0])  # ring nodes [nc+1, ns+1, 3]
+    le = 0.5 * (X[0, :-1] + X[0, 1:])
+    rot = results.extra.get("rotor")
+    if rot:
+        e = np.asarray(rot["axis"], float)
+        e = e / np.linalg.norm(e)
+        q = le - np.asarray(rot["hub"], float)
+        return np.linalg.norm(q - np.outer(q @ e, e), axis=-1), "r (m)"
+    return le[:, 1], "y (m)"
+
+
 def plot_circulation(results, path):
-    """Bound circulation of every surface at instance 0 (chordwise x spanwise map), and the
-    trailing-edge circulation against the spanwise index at every instance."""
+    """Bound circulation of every surface at instance 0 against the spanwise coordinate and
+    the chordwise position (x/c of the panel row), and the trailing-edge circulation against
+    the spanwise coordinate at every instance."""
     plt = _plt()
     ns_surf = len(results.surface_gamma)
     fig, axes = plt.subplots(1 + ns_surf, 1, figsize=(7, 2.2 * (1 + ns_surf) + 0.4))
     axes = np.atleast_1d(axes)
     vmax = max(float(np.abs(g[0]).max()) for g in results.surface_gamma) or 1.0
     for ax, g, k in zip(axes[:-1], results.surface_gamma, range(ns_surf), strict=True):
-        im = ax.imshow(g[0], aspect="auto", cmap="RdBu_r", vmin=-vmax, vmax=vmax,
-                       origin="upper", interpolation="nearest")
-        ax.set_ylabel("chordwise i")
-        ax.set_title(f"surface {k}: bound circulation at t = 0 (m^2/s)", fontsize=9)
-        fig.colorbar(im, ax=ax)
+        s, label = spanwise_stations(results, k)
+        nc = g.shape[1]
+        edges = np.concatenate([[s[0] - 0.5 * (s[1] - s[0]) if s.size > 1 else s[0] - 0.5],
+                                0.5 * (s[1:] + s[:-1]),
+                                [s[-1] + 0.5 * (s[-1] - s[-2]) if s.size > 1 else s[0] + 0.5]])
+        im = ax.pcolormesh(edges, np.linspace(0.0, 1.0, nc + 1), g[0], cmap="RdBu_r",
+                           vmin=-vmax, vmax=vmax, shading="flat")
+        ax.invert_yaxis()
+        ax.set_ylabel("chordwise x/c")
+        ax.set_xlabel(label)
+        ax.set_title(f"surface {k}: bound ring circulation at t = 0", fontsize=9)
+        fig.colorbar(im, ax=ax, label="Gamma (m^2/s)")
     ax = axes[-1]
-    for i, t in enumerate(results.time):
-        ax.plot(results.gamma_te[i], "-", lw=1.2, label=f"t/T = {t / results.period:.3f}")
-    ax.set_xlabel("trailing-edge ring (surfaces concatenated)")
+    off = 0
+    for k, g in enumerate(results.surface_gamma):
+        s, label = spanwise_stations(results, k)
+        ns = g.shape[2]
+        for i, t in enumerate(results.time):
+            ax.plot(s, results.gamma_te[i, off:off + ns], "-", lw=1.2, color=f"C{i % 10}",
+                    label=f"t/T = {t / results.period:.3f}" if k == 0 else None)
+        off += ns
+    ax.set_xlabel(label)
     ax.set_ylabel("Gamma_TE (m^2/s)")
+    ax.ticklabel_format(axis="y", useOffset=False)
     ax.grid(alpha=0.3)
     if len(results.time) <= 9:
         ax.legend(fontsize=7, ncol=3)

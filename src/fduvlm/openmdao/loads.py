@@ -24,8 +24,8 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
     [M, Nn, 3] m/s, ``normal`` [M, P, 3], ``area`` [M, P] m**2, ``centroid`` [M, P, 3] m,
     ``wake_nodes`` [M, Nw, 3] m, design parameters.
     Outputs: ``force`` [M, 3] N, ``moment`` [M, 3] N*m (about ``reference.point``), and for
-    each of CL, CD, CY, Cm, CPin (input power, eq. 8.7; and CT, CQ, CP for a rotor) ``<name>`` [M] at the instances and
-    ``<name>_mean`` [1], the period mean (the 0th Fourier coefficient, as in the core).
+    each of CL, CD, CY, Cm, CPin (input power, eq. 8.7; and CT, CQ, CP for a rotor)
+    ``<name>`` [M] at the instances and ``<name>_mean`` [1], the period mean (the 0th Fourier coefficient, as in the core).
     """
 
     def setup(self):

@@ -25,7 +25,8 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
     ``wake_nodes`` [M, Nw, 3] m, design parameters.
     Outputs: ``force`` [M, 3] N, ``moment`` [M, 3] N*m (about ``reference.point``), and for
     each of CL, CD, CY, Cm, CPin (input power, eq. 8.7; and CT, CQ, CP for a rotor)
-    ``<name>`` [M] at the instances and ``<name>_mean`` [1], the period mean (the 0th Fourier coefficient, as in the core).
+    ``<name>`` [M] at the instances and ``<name>_mean`` [1], the period mean (the 0th
+    Fourier coefficient, as in the core).
     """
 
     def setup(self):

@@ -18,6 +18,14 @@ def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
 
     t0 = time.perf_counter()
     case, meta = load_case(path)
+    if not quiet:
+        m = case.n_instances
+        print(f"fduvlm: {meta['name']}: {meta['method']} method, {m} instance"
+              f"{'s' if m > 1 else ''}, {sum(s.nc * s.ns for s in case.surfaces)} panels, "
+              f"{case.n_wake_rows} wake rows ({meta['wake_model']} wake"
+              + (f", {case.wake_model} inflow" if case.wake_model != "freestream" else "")
+              + "); compiling and solving (the first run of a case structure compiles: "
+              "seconds to a minute) ...", file=sys.stderr, flush=True)
     if meta["method"] == "time-marching":
         from .reference import march_results
 

@@ -68,3 +68,28 @@ def test_results_report_the_chosen_wake():
     assert d["mesh"]["dt"] == pytest.approx(case.dt)
     assert d["units"]["force"] == "N" and d["units"]["omega"] == "rad/s"
     assert math.isfinite(d["mean"]["CPin"])
+
+
+def test_reduced_frequency_in_case_files_and_the_pitching_builder():
+    """``k`` instead of omega (omega = 2 k |v| / c); both, or rpm with omega, is an error;
+    ``pitching_wing_case`` pitches about the quarter chord by default."""
+    from fduvlm.cases import parse_case, pitching_wing_case
+    from fduvlm.errors import FduvlmInputError
+
+    base = {"flow": {"velocity": [2.0, 0.0, 0.0]},
+            "surface": {"span": 4.0, "chord": 0.5, "panels_chordwise": 1,
+                        "panels_spanwise": 2}}
+    case, _ = parse_case({**base, "motion": {"kind": "pitch", "amplitude": 2.0, "k": 0.5}})
+    assert case.omega == pytest.approx(2 * 0.5 * 2.0 / 0.5)
+    with pytest.raises(FduvlmInputError, match="motion.omega.*reduced frequency"):
+        parse_case({**base, "motion": {"kind": "plunge", "amplitude": 0.1, "k": 0.5,
+                                       "omega": 1.0}})
+    rot = {"flow": {"velocity": [0.0, 0.0, -1.0]},
+           "surface": {"kind": "rotor", "radius": 1.0, "chord": 0.1}}
+    with pytest.raises(FduvlmInputError, match="motion.rpm.*not both"):
+        parse_case({**rot, "motion": {"kind": "rotor", "omega": 10.0, "rpm": 600.0}})
+    c = pitching_wing_case(span=4.0, chord=0.5, amplitude=0.03, k=0.5, velocity=2.0, nc=1,
+                           ns=2)
+    m = c.surfaces[0].motion
+    assert m.pivot == pytest.approx((0.125, 0.0, 0.0)) and m.amplitude == 0.03
+    assert c.omega == pytest.approx(4.0)

@@ -37,6 +37,27 @@ def plunging_wing_case(span=4.0, chord=1.0, amplitude=0.05, k=0.5, velocity=1.0,
                 harmonics=harmonics, wake_rows=rows)
 
 
+def pitching_wing_case(span=4.0, chord=1.0, amplitude=0.03490658503988659, k=0.5,
+                       velocity=1.0, pivot=0.25, mean=0.0, phase=0.0, nc=4, ns=16,
+                       harmonics=1, rows=None, dt=None, density=1.225, **wing_kw) -> Case:
+    """A wing pitching as ``theta = mean + amplitude sin(omega t + phase)`` (rad, default 2 deg
+    amplitude, nose up positive) at reduced frequency ``k = omega c / (2 |v|)`` about
+    ``pivot``: a chord fraction of the root chord (default the quarter chord) or a point
+    ``(x, y, z)`` in m."""
+    from ..core.kinematics import Pitch
+
+    w = Wing(span=span, root_chord=chord, nc=nc, ns=ns, **wing_kw)
+    omega = 2.0 * k * velocity / chord
+    if np.ndim(pivot) == 0:
+        o = np.asarray(w.origin, dtype=float)
+        pivot = tuple(o + np.array([float(pivot) * chord, 0.0, 0.0]))
+    surf = (Surface(w, Pitch(amplitude, tuple(pivot), (0.0, 1.0, 0.0), phase, mean), "wing"),)
+    v = (float(velocity), 0.0, 0.0)
+    rows, dt = default_wake(surf, v, omega, True, harmonics, rows=rows, dt=dt)
+    return Case(surf, Flow(v, density), wing_reference(w), omega=omega, dt=dt,
+                harmonics=harmonics, wake_rows=rows)
+
+
 def rotor_surfaces(radius=1.0, chord=0.1, blades=2, pitch=0.1, twist=0.0, root_cutout=0.2,
                    nc=2, ns=8, hub=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), tip_chord=None,
                    spacing="uniform", spacing_chordwise="uniform", name="blade"):

@@ -32,9 +32,9 @@ ROTOR_KEYS = {"kind", "name", "radius", "chord", "tip_chord", "blades", "pitch_d
               "spacing_chordwise", "hub", "motion"}
 MOTION_KEYS = {
     "none": {"kind", "omega"},
-    "plunge": {"kind", "amplitude", "omega", "phase_deg", "direction"},
-    "pitch": {"kind", "amplitude", "omega", "pivot", "phase_deg", "mean_deg"},
-    "plunge_pitch": {"kind", "plunge_amplitude", "pitch_amplitude", "omega", "pivot",
+    "plunge": {"kind", "amplitude", "omega", "k", "phase_deg", "direction"},
+    "pitch": {"kind", "amplitude", "omega", "k", "pivot", "phase_deg", "mean_deg"},
+    "plunge_pitch": {"kind", "plunge_amplitude", "pitch_amplitude", "omega", "k", "pivot",
                      "phase_deg"},
     "rotor": {"kind", "omega", "rpm", "axis"},
 }
@@ -111,7 +111,7 @@ def load_case(path):
     return parse_case(data)
 
 
-def _motion(m, where, surface_kind, wing, hub):
+def _motion(m, where, surface_kind, wing, hub, speed=1.0):
     kind = m.get("kind", "none")
     check_choice(f"{where}.kind", kind, MOTION_KEYS)
     _check_keys(m, MOTION_KEYS[kind], where)
@@ -122,13 +122,24 @@ def _motion(m, where, surface_kind, wing, hub):
         rpm = _num(m, "rpm", where)
         if omega is None and rpm is None:
             raise FduvlmInputError(f"{where}.omega", None, "a rotor needs omega (rad/s) or rpm")
+        if omega is not None and rpm is not None:
+            raise FduvlmInputError(f"{where}.rpm", rpm, "give either omega (rad/s) or rpm, "
+                                   f"not both (omega = {omega})")
         if omega is None:
             omega = rpm * 2 * math.pi / 60
         check_positive(f"{where}.omega", omega)
         axis = _vec(m, "axis", where, (0.0, 0.0, 1.0))
         check_vector3(f"{where}.axis", axis, nonzero=True)
         return Rotation(tuple(hub), axis), omega
-    omega = _num(m, "omega", where, required=True)
+    omega, k = _num(m, "omega", where), _num(m, "k", where)
+    if (omega is None) == (k is None):
+        raise FduvlmInputError(f"{where}.omega", omega, "give either omega (rad/s) or the "
+                               "reduced frequency k = omega c / (2 |v|) (root chord c)")
+    if k is not None:
+        check_positive(f"{where}.k", k)
+        if speed <= 0:
+            raise FduvlmInputError(f"{where}.k", k, "needs a non-zero flow.velocity")
+        omega = 2.0 * k * speed / float(wing.root_chord) if wing is not None else None
     check_positive(f"{where}.omega", omega)
     if surface_kind != "wing":
         raise FduvlmInputError(f"{where}.kind", kind, "a rotor surface needs motion kind 'rotor'")
@@ -209,7 +220,8 @@ def parse_case(data: dict):
         mwhere = f"{where}.motion" if "motion" in s else "motion"
         if kind == "wing":
             w = _wing(s, where)
-            motion, om = _motion(m, mwhere, "wing", w, w.origin)
+            motion, om = _motion(m, mwhere, "wing", w, w.origin,
+                                 float(np.linalg.norm(np.asarray(velocity, float))))
             surfaces.append(Surface(w, motion, w.name))
             if ref is None:
                 ref = wing_reference(w)

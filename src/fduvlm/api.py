@@ -67,6 +67,9 @@ class Results:
         if name not in self.fourier:
             raise FduvlmInputError("coefficient name", name,
                                    "must be one of " + ", ".join(sorted(self.fourier)))
+        from .errors import check_finite
+
+        check_finite("t (s)", t)
         return np.asarray(harmonic.evaluate(np.asarray(self.fourier[name]),
                                             np.atleast_1d(np.asarray(t, float)),
                                             self.harmonics, self.omega))

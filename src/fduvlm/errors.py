@@ -27,18 +27,43 @@ def _is_traced(x) -> bool:
         return False
 
 
+def _numeric(name: str, value):
+    """``value`` as a float array; strings, booleans and other non-numbers are refused."""
+    bad = (str, bytes, bool, np.bool_)
+    if isinstance(value, bad) or (isinstance(value, (list, tuple))
+                                  and any(isinstance(x, bad) for x in value)):
+        raise FduvlmInputError(name, value, "must be a number (not a string or boolean)")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise FduvlmInputError(name, value, "must be a number") from None
+    if arr.dtype == object:  # pragma: no cover - ragged input
+        raise FduvlmInputError(name, value, "must be a number")
+    return arr
+
+
 def check_finite(name: str, value):
-    """Raise unless ``value`` (scalar or array) is finite. Traced values pass through."""
+    """Raise unless ``value`` (scalar or array) is numeric and finite. Traced values pass
+    through."""
     if _is_traced(value):
         return value
-    arr = np.asarray(value, dtype=float)
+    arr = _numeric(name, value)
     if not np.all(np.isfinite(arr)):
         raise FduvlmInputError(name, value, "must be finite (no NaN or inf)")
     return value
 
 
-def check_positive(name: str, value, allow_zero: bool = False):
+def check_scalar(name: str, value):
+    """Raise unless ``value`` is one finite number (a 1-element array is not a scalar)."""
     check_finite(name, value)
+    if not _is_traced(value) and np.ndim(value) != 0:
+        raise FduvlmInputError(name, value, "must be a single number, not an array of shape "
+                               f"{np.shape(value)}")
+    return value
+
+
+def check_positive(name: str, value, allow_zero: bool = False):
+    check_scalar(name, value)
     if _is_traced(value):
         return value
     v = float(value)
@@ -48,7 +73,7 @@ def check_positive(name: str, value, allow_zero: bool = False):
 
 
 def check_range(name: str, value, lo: float, hi: float, lo_open=False, hi_open=False):
-    check_finite(name, value)
+    check_scalar(name, value)
     if _is_traced(value):
         return value
     v = float(value)
@@ -57,6 +82,22 @@ def check_range(name: str, value, lo: float, hi: float, lo_open=False, hi_open=F
         lb = "(" if lo_open else "["
         rb = ")" if hi_open else "]"
         raise FduvlmInputError(name, value, f"must lie in {lb}{lo}, {hi}{rb}")
+    return value
+
+
+def check_angle(name: str, value, limit_deg: float):
+    """Raise unless ``value`` (radians) is a finite scalar within +-``limit_deg`` degrees:
+    beyond it the linear lattice (attached flow, small-angle wake) does not hold, and a value
+    in degrees passed as radians lands there."""
+    check_scalar(name, value)
+    if _is_traced(value):
+        return value
+    v = float(value)
+    if abs(v) > np.radians(limit_deg):
+        raise FduvlmInputError(
+            name, value, f"is {np.degrees(v):.4g} deg (the value is in radians): must lie "
+            f"within +-{limit_deg:g} deg, the range of the linear lattice (degrees given as "
+            "radians?)")
     return value
 
 
@@ -77,8 +118,8 @@ def check_vector3(name: str, value, nonzero: bool = False):
             raise FduvlmInputError(name, value, "must be 3 floats [x, y, z]")
         return value
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+        arr = _numeric(name, value)
+    except FduvlmInputError:
         raise FduvlmInputError(name, value, "must be 3 floats [x, y, z]") from None
     if arr.shape != (3,):
         raise FduvlmInputError(name, value, "must be 3 floats [x, y, z]")

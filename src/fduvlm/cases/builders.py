@@ -10,7 +10,7 @@ from ..core.case import Case, Flow, Surface
 from ..core.defaults import default_wake, rotor_reference, wing_reference
 from ..core.geometry import RotorBlade, Wing
 from ..core.kinematics import Rotation, Steady
-from ..errors import check_int
+from ..errors import check_finite, check_int, check_positive
 
 
 def steady_wing_case(span=8.0, chord=1.0, alpha=0.08726646259971647, nc=4, ns=16,
@@ -84,6 +84,8 @@ def rotor_case(radius=0.8, chord=0.2, blades=2, pitch=0.7853981633974483, omega=
     along +x in the disk plane). ``inflow`` the wake model (theory sec. 15; "auto": the rule
     of eq. 15.7, Landgrebe's wake in hover and slow climb), ``far_rows`` / ``far_step`` its
     far wake (None: 10 revolutions, 3 steps a row)."""
+    check_positive("motion.omega", omega)
+    check_finite("advance_ratio", advance_ratio)
     surfs = rotor_surfaces(radius, chord, blades, pitch, twist, root_cutout, nc, ns, hub, axis)
     a = np.asarray(axis, float) / np.linalg.norm(np.asarray(axis, float))
     V = advance_ratio * omega * radius

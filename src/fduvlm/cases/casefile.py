@@ -105,7 +105,10 @@ def load_case(path):
     if not p.is_file():
         raise FduvlmInputError("case file", str(path), "must be an existing TOML file")
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as e:
+        raise FduvlmInputError("case file", str(path), f"is not UTF-8 text ({e.reason} at "
+                               f"byte {e.start})") from None
     except tomllib.TOMLDecodeError as e:
         raise FduvlmInputError("case file", str(path), f"is not valid TOML ({e})") from None
     return parse_case(data)
@@ -253,7 +256,8 @@ def parse_case(data: dict):
         raise FduvlmInputError("motion.omega", sorted(moving_omegas),
                                "all moving surfaces must share one omega")
     moving = bool(moving_omegas)
-    omega = moving_omegas.pop() if moving else float(top_motion.get("omega", 1.0))
+    omega = moving_omegas.pop() if moving else _num(top_motion, "omega", "motion", 1.0)
+    check_positive("motion.omega", omega)
 
     ref_t = data.get("reference", {})
     _check_keys(ref_t, REFERENCE_KEYS, "reference")

@@ -14,11 +14,50 @@ from ..errors import (
     check_choice,
     check_int,
     check_positive,
+    check_range,
     check_vector3,
 )
 from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE
 from .geometry import pytree
 from .kinematics import Steady
+
+MAX_SPEED = 1e4  # m/s: far beyond incompressible flow, below any overflow of dt or rows
+
+
+def memory_limit():
+    """Bytes a case may need: ``FDUVLM_MAX_MEMORY_GB`` if set, else 80% of physical memory."""
+    import os
+
+    env = os.environ.get("FDUVLM_MAX_MEMORY_GB")
+    if env:
+        return float(env) * 2**30
+    try:
+        return 0.8 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover
+        return 16 * 2**30
+
+
+def check_size(surfaces, harmonics, rows):
+    """Refuse up front a case whose dense arrays would not fit (theory 7.3): the bound AIC
+    ``M P^2``, the folded wake influence ``M^2 P n_te`` and the wake nodes, in float64; the
+    message gives the estimate and the limit."""
+    try:
+        shapes = [(int(s.nc), int(s.ns)) for s in surfaces]
+        M = 2 * int(harmonics) + 1
+    except (TypeError, ValueError, AttributeError):
+        return  # validate() names the bad size
+    P = sum(nc * ns for nc, ns in shapes)
+    nte = sum(ns for _, ns in shapes)
+    nw = int(rows or 0)
+    nodes = sum((nc + 1) * (ns + 1) + (nw + 1) * (ns + 1) for nc, ns in shapes)
+    need = 8.0 * (M * P * P + M * M * P * nte + 3 * M * nodes * 4)
+    lim = memory_limit()
+    if need > lim:
+        raise FduvlmInputError(
+            "case size", f"{P} panels, N = {harmonics} ({M} instances), {nw} wake rows",
+            f"needs about {need / 2**30:.3g} GB for its influence matrices, more than the "
+            f"{lim / 2**30:.3g} GB allowed (FDUVLM_MAX_MEMORY_GB); use fewer panels, harmonics "
+            "or wake rows")
 
 
 @pytree(meta=("name",))
@@ -43,6 +82,14 @@ class Surface:
         return self.motion.apply(self.geometry.nodes(), t, omega)
 
     def validate(self):
+        for attr in ("nodes", "validate"):
+            if not callable(getattr(self.geometry, attr, None)):
+                raise FduvlmInputError(f"surface {self.name!r} geometry", self.geometry,
+                                       "must be a Wing, RotorBlade or MeshGeometry")
+            if not callable(getattr(self.motion, "apply" if attr == "nodes" else attr, None)):
+                raise FduvlmInputError(f"surface {self.name!r} motion", self.motion,
+                                       "must be a motion (Steady, Plunge, Pitch, Rotation, "
+                                       "Compose, Sampled, UserMotion)")
         self.geometry.validate()
         self.motion.validate()
         return self
@@ -60,6 +107,12 @@ class Flow:
     def validate(self):
         check_vector3("flow.velocity", self.velocity)
         check_positive("flow.density", self.density)
+        if not _is_traced(self.velocity):
+            v = float(np.max(np.abs(np.asarray(self.velocity, dtype=float))))
+            if v > MAX_SPEED:
+                raise FduvlmInputError("flow.velocity", self.velocity,
+                                       f"a component of {v:.3g} m/s: must be at most "
+                                       f"{MAX_SPEED:g} m/s (incompressible flow; a unit slip?)")
         return self
 
 
@@ -142,6 +195,20 @@ class Case:
                 and all(isinstance(s, Surface) for s in self.surfaces)):
             return  # validate() names what is wrong
         set_ = object.__setattr__
+        for k in ("harmonics", "wake_rows", "far_rows", "far_step", "memory_budget"):
+            v = getattr(self, k)
+            if isinstance(v, float) and v.is_integer():
+                set_(self, k, int(v))  # 1.0 -> 1: a static size
+        if self.reference is None or self.wake_rows is None or self.wake_model is None:
+            check_size(self.surfaces, self.harmonics, self.wake_rows)
+            for s in self.surfaces:  # name a bad input in its own terms, before any default
+                s.validate()
+            self.flow.validate()
+            if self.rotor is not None:
+                self.rotor.validate()
+            check_int("solver.harmonics", self.harmonics, 0)
+            if self.moving:
+                check_positive("motion.omega", self.omega)
         try:
             if self.reference is None:
                 from .defaults import rotor_reference, surface_reference
@@ -154,7 +221,7 @@ class Case:
                 else:
                     ref = surface_reference(self.surfaces, self.flow.velocity)
                 set_(self, "reference", ref)
-            if self.dt is None or self.wake_rows is None:
+            if self.wake_rows is None:
                 from .defaults import default_wake
 
                 rows, dt = default_wake(self.surfaces, self.flow.velocity, self.omega,
@@ -222,9 +289,14 @@ class Case:
             self.rotor.validate()
         check_int("solver.harmonics", self.harmonics, 0)
         check_int("wake.rows", self.wake_rows, 1)
+        if self.dt is None:
+            raise FduvlmInputError("wake.dt", None, "must be given with wake_rows (or leave "
+                                   "both out for the default wake)")
         check_positive("wake.dt", self.dt)
-        check_positive("vortex core", self.core, allow_zero=True)
         check_positive("vortex core_radius", self.core_radius, allow_zero=True)
+        if not self.core_radius > 0:
+            check_range("solver.core", self.core, 0.0, 0.5, lo_open=True)  # of the chord
+        check_size(self.surfaces, self.harmonics, self.n_wake_rows)
         check_int("memory_budget", self.memory_budget, 2**20)
         from .inflow import MODELS
 
@@ -245,6 +317,19 @@ class Case:
             check_positive("motion.omega", self.omega)
         else:
             check_positive("omega", self.omega)
+        if self.moving and not _is_traced(self.dt) and not _is_traced(self.omega):
+            steps = 2.0 * np.pi / float(self.omega) / float(self.dt)
+            need = max(3, 2 * self.harmonics + 1)
+            if steps < need * (1 - 1e-9):
+                raise FduvlmInputError(
+                    "wake.dt", self.dt,
+                    f"gives {steps:.3g} wake steps per period; the shed wake of N = "
+                    f"{self.harmonics} harmonics needs at least {need} (dt <= T/{need} = "
+                    f"{2 * np.pi / float(self.omega) / need:.4g} s), or it aliases the motion")
+            T = 2.0 * np.pi / float(self.omega)
+            if self.n_wake_rows > 0 and float(self.dt) * self.wake_rows > 1e3 * T:
+                raise FduvlmInputError("wake.dt", self.dt, "the wake spans more than 1000 "
+                                       "periods: a unit slip in dt or omega?")
         if self.harmonics == 0 and self.moving and not self.steady_in_rotor_frame():
             raise FduvlmInputError(
                 "solver.harmonics", 0,

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..errors import check_int
+from ..errors import check_int, check_positive
 
 
 def wing_reference(wing, moment_fraction: float = 0.25):
@@ -88,13 +88,18 @@ def default_wake(surfaces, velocity, omega, moving, harmonics, rotor=False, rows
 
     * given ``dt`` or ``steps_per_period`` (dt = T/steps): used as is;
     * moving wing: wake panel length matched to the chordwise bound panel, ``|v| dt = c/nc``
-      (the Katz-Plotkin trailing-edge treatment is most accurate there), rows covering
-      max(3 periods, 20 chords), at most 600;
+      (the Katz-Plotkin trailing-edge treatment is most accurate there), but at most
+      ``T / (8 N)`` so that the shed wake resolves every harmonic at high reduced frequency;
+      rows covering max(3 periods, 20 chords), at most 600;
     * rotor: 36 steps per revolution, 2 revolutions;
     * steady: one long row, ``dt = 50 * size / |v|`` with size the lattice's largest extent
       (the span of a wing, found from its nodes);
     * ``whole_steps`` (time-marching): a default dt is rounded to divide the period.
     """
+    from .case import Flow
+
+    Flow(tuple(velocity)).validate()
+    check_positive("motion.omega", omega)
     vmag = float(np.linalg.norm(np.asarray(velocity, dtype=float)))
     T = 2.0 * math.pi / float(omega)
     if steps_per_period is not None:
@@ -114,7 +119,8 @@ def default_wake(surfaces, velocity, omega, moving, harmonics, rotor=False, rows
         chord = surfaces_size(surfaces)[1]
     if dt is None:
         nc = surfaces[0].nc
-        dt = chord / nc / vmag
+        # the chordwise panel, but at least 8 steps per harmonic of the period (theory 6.2)
+        dt = min(chord / nc / vmag, T / (8 * max(int(harmonics), 1)))
         if whole_steps:
             dt = T / max(1, round(T / dt))
     if rows is None:

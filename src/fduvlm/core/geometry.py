@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import (
     FduvlmInputError,
+    check_angle,
     check_choice,
     check_finite,
     check_int,
@@ -98,8 +99,8 @@ class Wing:
             check_positive("surface.tip_chord", self.tip_chord, allow_zero=True)
         check_range("surface.sweep", self.sweep, -1.4, 1.4)
         check_range("surface.dihedral", self.dihedral, -1.4, 1.4)
-        check_finite("surface.twist", self.twist)
-        check_finite("surface.incidence", self.incidence)
+        check_angle("surface.twist", self.twist, 45.0)
+        check_angle("surface.incidence", self.incidence, 45.0)
         check_vector3("surface.origin", self.origin)
         check_int("surface.panels_chordwise", self.nc, 1)
         check_int("surface.panels_spanwise", self.ns, 1)
@@ -185,8 +186,8 @@ class RotorBlade:
             check_positive("surface.tip_chord", self.tip_chord, allow_zero=True)
         check_range("surface.root_cutout", self.root_cutout, 0.0, 1.0, hi_open=True)
         check_range("surface.pitch_axis", self.pitch_axis, 0.0, 1.0)
-        check_finite("surface.pitch", self.pitch)
-        check_finite("surface.twist", self.twist)
+        check_angle("surface.pitch", self.pitch, 70.0)
+        check_angle("surface.twist", self.twist, 70.0)
         check_vector3("surface.hub", self.hub)
         check_vector3("surface.axis", self.axis, nonzero=True)
         check_int("surface.panels_chordwise", self.nc, 1)

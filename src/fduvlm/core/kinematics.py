@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import FduvlmInputError, check_finite, check_vector3
+from ..errors import FduvlmInputError, check_angle, check_finite, check_vector3
 from . import harmonic
 from .geometry import pytree, rotate
 
@@ -79,7 +79,8 @@ class Pitch:
     moving = True
 
     def validate(self):
-        check_finite("motion.amplitude", self.amplitude)
+        check_angle("motion.amplitude", self.amplitude, 45.0)
+        check_angle("motion.mean", self.mean, 45.0)
         check_vector3("motion.pivot", self.pivot)
         check_vector3("motion.axis", self.axis, nonzero=True)
         check_finite("motion.phase", self.phase)

@@ -97,7 +97,8 @@ def main():
     p.add_argument("--wing-iterations", type=int, default=300)
     args = p.parse_args()
     rotor = rotor_case(radius=1.0, chord=0.12, blades=2, pitch=0.25, omega=20.0,
-                       advance_ratio=0.05, nc=2, ns=6, harmonics=1, rows=36)
+                       advance_ratio=0.05, nc=2, ns=6, harmonics=1, rows=36,
+                       inflow="freestream")  # the march's prescribed wake
     study("2-blade rotor, slow axial climb, 2x6 per blade, 36 rows", rotor,
           WakeShape.prescribed("cylindrical", ncp=8, ncp_span=4), "CT", 0, 8, args.iterations)
     # M = T/dt: the prescribed frequency and marching answers are the same problem, so the

@@ -102,7 +102,8 @@ def main():
         c = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.2, omega=20.0,
                        advance_ratio=0.2, flow="edgewise", nc=2, ns=8, harmonics=N,
                        rows=54, dt=2 * math.pi / 20 / 27)
-        return c.replace(flow=f.Flow((4.0, 0.0, -1.0), c.flow.density))
+        # the march's prescribed wake is the freestream one (theory 15.7)
+        return c.replace(flow=f.Flow((4.0, 0.0, -1.0), c.flow.density), inflow="freestream")
 
     study("AR-4 plunging wing, 4x16, k = 0.5, h = c/4", wing, "CL", 12)
     study("2-blade rotor, mu = 0.2 with inflow, 2x8 per blade (CT 2/rev)", rotor, "CT", 13,

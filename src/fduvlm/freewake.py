@@ -22,6 +22,7 @@ from .core.freewake import (
     DEFAULT_METHOD,
     METHODS,
     default_iterations,
+    free_case,
     extended,
     solve_case_free,
 )
@@ -66,6 +67,7 @@ def solve_free(case, name="case", method=DEFAULT_METHOD, tol=1e-10, maxiter=None
                                "the periodic free wake needs a periodic motion (omega); for a "
                                "steady case use the time-marching free wake")
     far_rows = check_int("wake.far_rows", far_rows, 0)
+    case = free_case(case)  # the free wake replaces a rotor's inflow model (theory 15.7)
     if start is not None:
         n_u = case.wake_rows * sum(s.ns + 1 for s in case.surfaces)
         want = (case.n_instances, n_u, 3)

@@ -55,9 +55,10 @@ def test_exact_equivalence_pitching_wing():
 
 @pytest.mark.slow
 def test_exact_equivalence_edgewise_rotor():
+    # the march convects its prescribed wake with the freestream: compare that wake
     case = rotor_case(radius=1.0, chord=0.15, blades=2, pitch=0.3, omega=10.0,
                       advance_ratio=0.2, flow="edgewise", nc=2, ns=5, harmonics=4, rows=27,
-                      dt=2 * math.pi / 10 / 9)
+                      dt=2 * math.pi / 10 / 9, inflow="freestream")
     assert _equal_to_frequency(case, 32) < 1e-8
 
 

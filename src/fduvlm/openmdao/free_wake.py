@@ -28,6 +28,9 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
         self.options.declare("max_iterations", default=None, types=(int, type(None)))
 
     def setup(self):
+        from ..core.freewake import free_case
+
+        self.options["case"] = free_case(self.options["case"])  # no inflow model, far rows
         n = sizes(self.case)
         self.add_parameter_inputs()
         self.add_output("wake_nodes", shape=(n["M"], n["Nw"], 3), units="m")

@@ -42,6 +42,10 @@ class UVLMGroup(om.Group):
     def setup(self):
         case = self.options["case"]
         case.validate()
+        if self.options["free_wake"]:
+            from ..core.freewake import free_case
+
+            case = free_case(case)  # the free wake replaces a rotor's inflow model
         params = tuple(self.options["parameters"])
         kw = dict(case=case, parameters=params)
         ff = self.options["force_free"]

@@ -58,7 +58,7 @@ def marched(case, ct_ref, max_periods):
     t0 = time.perf_counter()
     mr = march(case, periods=max_periods, wake="free", progress=False)
     wall = time.perf_counter() - t0
-    ct = np.asarray(coefficients(case, mr.force, mr.moment)["CT"]).reshape(max_periods, M)
+    ct = np.asarray(coefficients(case, mr.force, mr.moment, mr.power)["CT"]).reshape(max_periods, M)
     per = ct.mean(axis=1)
     err = np.abs(per - ct_ref) / abs(ct_ref)
     ok = err <= TOL_CT

@@ -61,7 +61,7 @@ def main():
 
     from fduvlm.core.loads import coefficients
 
-    start = coefficients(case(12), mr2.force, mr2.moment)  # both periods from rest
+    start = coefficients(case(12), mr2.force, mr2.moment, mr2.power)  # both periods from rest
     tt = np.linspace(0, 2 * T, 400)
     fig, ax = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
     for a, name in zip(ax, ("CL", "CD"), strict=True):

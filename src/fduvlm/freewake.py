@@ -22,8 +22,8 @@ from .core.freewake import (
     DEFAULT_METHOD,
     METHODS,
     default_iterations,
-    free_case,
     extended,
+    free_case,
     solve_case_free,
 )
 from .errors import FduvlmInputError, check_choice, check_int

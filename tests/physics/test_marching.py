@@ -94,7 +94,7 @@ def test_impulsive_start_approaches_wagner_with_aspect_ratio():
         cl_ss = float(jax.jit(f.solve_case)(case.replace(dt=0.25 * AR, wake_rows=800))
                       .mean["CL"])
         mr = march(case, periods=1, keep_all=True, progress=False)
-        cl = np.asarray(coefficients(case, mr.force, mr.moment)["CL"]) / cl_ss
+        cl = np.asarray(coefficients(case, mr.force, mr.moment, mr.power)["CL"]) / cl_ss
         s = 2 * mr.time  # semichords travelled
         wagner = 1 - 0.165 * np.exp(-0.0455 * s) - 0.335 * np.exp(-0.3 * s)
         sel = (s >= 5) & (s <= 22)
@@ -110,7 +110,7 @@ def test_marching_steady_case_converges_to_frequency_steady():
     s = jax.jit(f.solve_case)(case)
     mr = march(case, periods=12, progress=False)  # 240 steps, transient gone
     np.testing.assert_allclose(mr.gamma[-1], np.asarray(s.gamma[0]), rtol=1e-10)
-    cl = np.asarray(coefficients(case, mr.force[-1:], mr.moment[-1:])["CL"])[0]
+    cl = np.asarray(coefficients(case, mr.force[-1:], mr.moment[-1:], mr.power[-1:])["CL"])[0]
     np.testing.assert_allclose(cl, float(s.mean["CL"]), rtol=1e-9)
 
 

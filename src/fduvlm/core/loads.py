@@ -73,10 +73,10 @@ def wind_axes(case):
     return drag, lift, side
 
 
-def coefficients(case, force, moment, power):
+def coefficients(case, force, moment, power=None):
     """Coefficients per instance from ``force[M,3]``, ``moment[M,3]`` and the input power
     ``power[M]`` (eq. 8.3-8.7): ``CPin = P / (q S |v_ref|)`` (``q`` and ``|v_ref|`` of eq.
-    8.5: the rotor tip speed in hover)."""
+    8.5: the rotor tip speed in hover); without ``power`` no CPin."""
     drag, lift, side = wind_axes(case)
     ref = case.reference
     q = 0.5 * case.flow.density * reference_speed(case) ** 2
@@ -85,8 +85,9 @@ def coefficients(case, force, moment, power):
         "CD": force @ drag / (q * ref.area),
         "CY": force @ side / (q * ref.area),
         "Cm": moment @ side / (q * ref.area * ref.chord),
-        "CPin": power / (q * ref.area * reference_speed(case)),
     }
+    if power is not None:
+        out["CPin"] = power / (q * ref.area * reference_speed(case))
     if case.rotor is not None:
         rot = case.rotor
         axis = _unit(jnp.asarray(rot.axis, dtype=float))

@@ -195,6 +195,13 @@ def _steps_per_period(case):
     return k
 
 
+def _march_case(case, wake):
+    """The case the march runs: the free march needs no model wake (theory 15.7)."""
+    if wake == "free" and (case.wake_model != "freestream" or case.far_rows):
+        return case.replace(inflow="freestream", wake_model="freestream", far_rows=0)
+    return case
+
+
 def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = False,
           ramp_periods: float = 0.0, progress: bool | None = None) -> MarchResult:
     """Run the time-marching UVLM for ``periods`` periods from rest.
@@ -212,8 +219,7 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
             "wake.inflow", case.wake_model,
             "the marching twin convects its prescribed wake with the freestream only: give "
             "the case inflow = 'freestream' and far_rows = 0, or march the free wake")
-    if wake == "free":  # the free march needs no model wake
-        case = case.replace(inflow="freestream", wake_model="freestream", far_rows=0)
+    case = _march_case(case, wake)
     if ramp_periods < 0 or not math.isfinite(ramp_periods):
         raise FduvlmInputError("solver.ramp_periods", ramp_periods, "must be >= 0")
     spp = _steps_per_period(case) if case.moving else None
@@ -303,6 +309,7 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
                                f"must end before the last of the {periods} periods: the "
                                "spectral dG/dt needs a periodic last period")
     t0 = time.perf_counter()
+    case = _march_case(case, kw.get("wake", "prescribed"))
     mr = march(case, **kw)
     spp = mr.steps_per_period
     sl = slice(len(mr.time) - spp, len(mr.time))

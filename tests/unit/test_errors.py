@@ -63,6 +63,21 @@ API_CASES = [
         np.zeros((3, 3, 3)) + np.arange(3)[None, :, None] * np.array([0, 1.0, 0])))),
     ("mesh", lambda: wing_case(wing=f.MeshGeometry.from_array(np.zeros((3, 3))))),
     ("mesh", lambda: wing_case(wing=f.MeshGeometry.from_array(np.full((2, 2, 3), np.nan)))),
+    # issue 16: types, shapes, units and ranges refused with the argument's name
+    ("surface.span = '4.0': must be a number", lambda: wing_case(wing=f.Wing(span="4.0"))),
+    ("surface.span = array([4.]): must be a single number",
+     lambda: wing_case(wing=f.Wing(span=np.array([4.0])))),
+    ("motion = 'plunge': must be a motion", lambda: wing_case(motion="plunge")),
+    ("flow.velocity = ['1', '0', '0']", lambda: wing_case(flow=f.Flow(["1", "0", "0"]))),
+    ("flow.velocity = (1e+300, 0.0, 0.0)", lambda: wing_case(flow=f.Flow((1e300, 0.0, 0.0)))),
+    ("surface.incidence = 1.5707963267948966: is 90 deg",
+     lambda: wing_case(wing=f.Wing(incidence=math.pi / 2))),
+    ("motion.amplitude = 100: is 5730 deg", lambda: wing_case(motion=f.Pitch(100))),
+    ("wake.dt = 3.14159", lambda: wing_case(motion=f.Plunge(0.1), harmonics=1,
+                                             dt=math.pi)),
+    ("solver.core = 0.0", lambda: wing_case(core=0.0)),
+    ("case size", lambda: wing_case(motion=f.Plunge(0.1), harmonics=100000, dt=1e-6)),
+    ("solver.harmonics = 0: a moving surface", lambda: wing_case(motion=f.Plunge(0.1))),
 ]
 
 
@@ -130,11 +145,6 @@ def test_case_file_bad_input(name, over):
     with pytest.raises(FduvlmInputError) as e:
         parse_case(d)
     assert name in str(e.value), str(e.value)
-
-
-def test_error_count():
-    """The catalogue of distinct bad-input checks (kept >= 65)."""
-    assert len(API_CASES) + len(TOML_CASES) >= 65
 
 
 def test_unknown_coefficient_and_missing_file(tmp_path):

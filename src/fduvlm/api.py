@@ -144,6 +144,18 @@ UNITS = {"time": "s", "period": "s", "omega": "rad/s", "dt": "s", "force": "N",
          "coefficients": "1 (eq. 8.3-8.7)", "wall_time_s": "s", "wake_nodes": "m"}
 
 
+def flags(perf):
+    """Warnings on physically impossible performance figures (theory 8.8): a figure of merit
+    above 1 needs less induced power than a uniform actuator disk, which no wake can give;
+    it means the lattice misses induced power (a wake passing near a blade, theory 15)."""
+    fm = perf.get("figure_of_merit")
+    if fm is not None and fm > 1.0:
+        return [f"figure of merit {fm:.3f} > 1 (the actuator-disk bound): the induced power is "
+                "too low to be physical, likely a tip vortex passing close to the following "
+                "blade; refine the panels or check the wake"]
+    return []
+
+
 def performance(case, mean):
     """Period-mean performance figures (theory eq. 8.8): for a moving wing the propulsive
     efficiency ``eta = -CD / CPin`` (thrust power over the input power of the motion) where
@@ -259,6 +271,13 @@ def checked_results(case, sol, name="case", extra=None):
     perf = performance(case, {k: float(v) for k, v in sol.mean.items()})
     if perf:
         extra["performance"] = perf
+    notes = flags(perf)
+    if notes:
+        import warnings
+
+        for n in notes:
+            warnings.warn(n, RuntimeWarning, stacklevel=3)
+        extra["warnings"] = extra.get("warnings", []) + notes
     extra["units"] = UNITS
     if case.rotor is not None:
         extra["rotor"] = {"radius": float(case.rotor.radius),

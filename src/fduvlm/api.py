@@ -113,7 +113,7 @@ class Results:
         lines = [f"{self.name}: method={self.method}, N={self.harmonics} "
                  f"({2 * self.harmonics + 1} instances), omega={self.omega:.6g} rad/s"]
         rotor = "CT" in self.mean
-        names = ("CT", "CQ", "CP") if rotor else tuple(k for k in self.mean if k in WING_NAMES)
+        names = ("CT", "CQ", "CP") if rotor else tuple(k for k in WING_NAMES if k in self.mean)
         for k in names:
             v = self.mean[k]
             amp = 0.0

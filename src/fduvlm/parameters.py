@@ -61,6 +61,30 @@ def amplitude(name="amplitude"):
     return Parameter(name, "surfaces[*].motion.amplitude", "m")
 
 
+def incidence(name="incidence"):
+    """Incidence (geometric angle of attack) of every ``Wing`` surface."""
+    return Parameter(name, "surfaces[*].geometry.incidence", "rad")
+
+
+def root_chord(name="root_chord"):
+    """Root chord of every ``Wing`` surface (``chord`` is a rotor blade's)."""
+    return Parameter(name, "surfaces[*].geometry.root_chord", "m")
+
+
+def pitch_amplitude(name="pitch_amplitude", motion=None):
+    """Amplitude of a ``Pitch`` motion on every surface (rad); ``motion`` k for the k-th
+    motion of a ``Compose`` (as :func:`~fduvlm.plunge_pitch` builds: 0 pitch, 1 plunge)."""
+    sub = "" if motion is None else f".motions[{int(motion)}]"
+    return Parameter(name, f"surfaces[*].motion{sub}.amplitude", "rad")
+
+
+def plunge_amplitude(name="plunge_amplitude", motion=None):
+    """Amplitude of a ``Plunge`` motion on every surface (m); ``motion`` as in
+    :func:`pitch_amplitude`."""
+    sub = "" if motion is None else f".motions[{int(motion)}]"
+    return Parameter(name, f"surfaces[*].motion{sub}.amplitude", "m")
+
+
 def density(name="rho"):
     return Parameter(name, "flow.density", "kg/m**3")
 
@@ -80,7 +104,10 @@ def _step(obj, part):
     """``(attribute value, selected indices or None)`` for one path part, checked."""
     attr, idx = part
     if not hasattr(obj, attr):
-        raise FduvlmInputError("parameter.path", attr, f"an attribute of {type(obj).__name__}")
+        names = ([f.name for f in dataclasses.fields(obj)] if dataclasses.is_dataclass(obj)
+                 else [])
+        raise FduvlmInputError("parameter.path", attr, f"an attribute of {type(obj).__name__}"
+                               + (": one of " + ", ".join(names) if names else ""))
     v = getattr(obj, attr)
     if idx is None:
         return v, None

@@ -110,3 +110,29 @@ def test_rotor_thrust_and_power_gradients(param):
     g = float(jax.grad(fun)(x0))
     fd = float(_fd(fun, x0, 1e-5 * max(1.0, x0)))
     assert abs(g - fd) <= 1e-6 * max(abs(fd), 1e-4), (g, fd)
+
+
+def test_pitching_wing_power_and_thrust_gradients_through_named_parameters():
+    """The new wing parameters (pitch amplitude, incidence, root chord) and the new input
+    power CPin (eq. 8.7): reverse-mode gradients of mean CPin and mean CD equal central FD."""
+    from fduvlm import parameters as P
+    from fduvlm.cases import pitching_wing_case
+
+    case = pitching_wing_case(span=3.0, chord=1.0, amplitude=0.1, k=0.8, nc=2, ns=4,
+                              harmonics=1, rows=16, dt=0.4, incidence=0.03)
+    params = [P.pitch_amplitude(), P.incidence(), P.root_chord()]
+    x0 = [np.asarray(v) for v in P.check(case, params)]
+
+    def out(*xs):
+        m = f.solve_case(P.apply(case, params, xs)).mean
+        return jnp.stack([m["CPin"], m["CD"]])
+
+    J = jax.jit(jax.jacrev(out, argnums=(0, 1, 2)))(*x0)
+    fun = jax.jit(out)
+    for k, h in enumerate((1e-5, 1e-5, 1e-5)):
+        def along(d, k=k):
+            xs = list(x0)
+            xs[k] = xs[k] + d
+            return np.asarray(fun(*xs))
+        fd = (along(h) - along(-h)) / (2 * h)
+        np.testing.assert_allclose(np.asarray(J[k]), fd, rtol=1e-6, atol=1e-9)

@@ -83,6 +83,7 @@ def main():
     ax[0].legend()
     fig.suptitle(f"plunging wing, k = {K}, h = {H} c")
     fig.tight_layout()
+    Path(args.out).mkdir(parents=True, exist_ok=True)
     out = Path(args.out) / "theodorsen_plunge.png"
     fig.savefig(out, dpi=120)
     print("wrote", out)

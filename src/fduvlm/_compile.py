@@ -11,6 +11,16 @@ import numpy as np
 CACHE: dict = {}
 
 
+def _abstract(x):
+    """Shape, dtype and weak type of a leaf: an int leaf, a float leaf and a float32 leaf of
+    the same structure each get their own program (a compiled one refuses other types)."""
+    try:
+        a = jax.api_util.shaped_abstractify(x)
+        return (a.shape, str(a.dtype), bool(getattr(a, "weak_type", False)))
+    except TypeError:  # pragma: no cover - a leaf jax cannot take fails in lower() instead
+        return (np.shape(x), type(x).__name__, False)
+
+
 def compiled(fn, args, static=None):
     """``(executable, compile_seconds)`` for jitted ``fn`` at these argument structures.
 
@@ -18,7 +28,7 @@ def compiled(fn, args, static=None):
     """
     static = static or {}
     leaves, tree = jax.tree_util.tree_flatten(args)
-    key = (fn, tree, tuple(np.shape(x) for x in leaves), tuple(sorted(static.items())))
+    key = (fn, tree, tuple(_abstract(x) for x in leaves), tuple(sorted(static.items())))
     if key in CACHE:
         return CACHE[key], 0.0
     t0 = time.perf_counter()

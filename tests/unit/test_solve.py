@@ -55,3 +55,18 @@ def test_adjoint_and_tangent_of_solve_match_dense():
     t = jax.jvp(f, (A, C, b), (dA, dC, db))[1]
     td = jax.jvp(f_dense, (A, C, b), (dA, dC, db))[1]
     np.testing.assert_allclose(t, td, rtol=1e-10)
+
+
+def test_compile_cache_keys_on_leaf_types():
+    """An int leaf, then a float leaf, then a float32 leaf of one case structure: each gets
+    its own program (was: 'Argument types differ from the types for which this computation
+    was compiled'), and the answers agree."""
+    import fduvlm as f
+    from fduvlm.cases import plunging_wing_case
+
+    c = plunging_wing_case(nc=1, ns=2, span=2.0, harmonics=1)
+    g = c.surfaces[0].geometry
+    cl = [f.solve(c.replace(surfaces=(f.Surface(g, f.Plunge(a)),))).mean["CL"]
+          for a in (1, 1.0, np.float32(1.0))]
+    assert cl[0] == cl[1]
+    assert abs(cl[2] - cl[0]) <= 1e-12 * abs(cl[0])

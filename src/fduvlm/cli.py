@@ -3,19 +3,67 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
 from .errors import FduvlmInputError
 
+OUTPUTS = ("results.json", "coefficients.png", "circulation.png", "vtk")  # one run's files
+
+
+def write_outputs(res, out, vtk=True, plots=True):
+    """Write one run's files into ``out`` so that it never holds a mix of two runs: every file
+    goes first into a fresh directory beside ``out``; only when all are written are an earlier
+    run's files (:data:`OUTPUTS`) removed from ``out`` and the new ones moved in, results.json
+    last. Unrelated files in ``out`` are kept; on any failure nothing of the new run is left
+    behind and ``out`` is as it was. Returns the names written (relative to ``out``)."""
+    import shutil
+    import tempfile
+
+    from .io import write_results, write_vtk
+
+    if out.exists() and not out.is_dir():
+        raise FduvlmInputError("output", str(out), "is an existing file: give a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial."))
+    except OSError as e:
+        raise FduvlmInputError("output", str(out), f"cannot be written ({e.strerror})") from None
+    names = []
+    try:
+        if plots:
+            from .io.plots import plot_circulation, plot_coefficients
+
+            plot_coefficients(res, tmp / "coefficients.png")
+            plot_circulation(res, tmp / "circulation.png")
+            names += ["coefficients.png", "circulation.png"]
+        if vtk:
+            write_vtk(res, tmp / "vtk")
+            names += ["vtk/bound.pvd", "vtk/wake.pvd"]
+        write_results(res, tmp)
+        for n in OUTPUTS:  # the earlier run, as a whole
+            old = out / n
+            if old.is_dir() and not old.is_symlink():
+                shutil.rmtree(old)
+            elif old.exists() or old.is_symlink():
+                old.unlink()
+        for n in OUTPUTS[1:] + OUTPUTS[:1]:
+            if (tmp / n).exists():
+                os.replace(tmp / n, out / n)
+    except OSError as e:
+        raise FduvlmInputError("output", str(out), f"could not be written ({e.strerror}); "
+                               "nothing of this run was left there") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return ["results.json"] + names
+
 
 def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
     """Solve a case file and write results.json, plots and VTK files into ``out_dir``."""
     from .api import solve
     from .cases import load_case
-    from .io import write_results, write_vtk
-
     t0 = time.perf_counter()
     case, meta = load_case(path)
     if not quiet:
@@ -57,19 +105,9 @@ def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
     else:
         res = solve(case, meta["name"])
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    files = []
-    if plots:
-        from .io.plots import plot_circulation, plot_coefficients
-
-        files.append(plot_coefficients(res, out / "coefficients.png"))
-        files.append(plot_circulation(res, out / "circulation.png"))
-    if vtk:
-        write_vtk(res, out / "vtk")
-        files.append(out / "vtk" / "bound.pvd")
-        files.append(out / "vtk" / "wake.pvd")
     res.wall_time_s["total"] = time.perf_counter() - t0
-    files.insert(0, write_results(res, out))
+    names = write_outputs(res, out, vtk=vtk, plots=plots)
+    files = [out / n for n in names]
     if not quiet:
         print(res.summary())
         print("wrote:")

@@ -107,3 +107,33 @@ def test_force_free_and_time_marching_case_files(tmp_path):
     assert r["method"] == "time-marching" and r["periods"] == 2
     assert len(r["time"]) == 12 and len(r["fourier"]["CL"]) == 3
     assert len(list((tmp_path / "tm" / "vtk").glob("wake_*.vtu"))) == 12
+
+
+def test_rerun_replaces_one_run_as_a_whole_and_keeps_other_files(tmp_path, capsys):
+    """A rerun with fewer instances and no VTK leaves no file of the earlier run; unrelated
+    files stay; results.json follows the umask (0644 here); an output path that is a file is
+    an error with exit status 2 and nothing is written (issue 16)."""
+    import os
+    import stat
+
+    p = tmp_path / "case.toml"
+    p.write_text(CASE)
+    out = tmp_path / "out"
+    assert main(["run", str(p), "-o", str(out), "-q"]) == 0
+    assert len(list((out / "vtk").glob("wake_*.vtu"))) == 5
+    (out / "notes.txt").write_text("mine")
+    p.write_text(CASE.replace("harmonics = 2", "harmonics = 1"))
+    old = os.umask(0o022)
+    try:
+        assert main(["run", str(p), "-o", str(out), "-q", "--no-vtk"]) == 0
+    finally:
+        os.umask(old)
+    assert not (out / "vtk").exists()
+    assert (out / "notes.txt").read_text() == "mine"
+    assert len(json.loads((out / "results.json").read_text())["time"]) == 3
+    assert stat.S_IMODE((out / "results.json").stat().st_mode) == 0o644
+    assert not [q for q in tmp_path.iterdir() if ".partial." in q.name]
+    blocked = tmp_path / "a_file"
+    blocked.write_text("x")
+    assert main(["run", str(p), "-o", str(blocked), "-q"]) == 2
+    assert "output" in capsys.readouterr().err and blocked.read_text() == "x"

@@ -166,9 +166,10 @@ def performance(case, mean):
         ct, cp = mean["CT"], mean["CP"]
         if ct > 0 and cp > 0:
             out["figure_of_merit"] = float(ct**1.5 / (np.sqrt(2.0) * cp))
-            e = np.asarray(case.rotor.axis, float)
-            lam_c = -float(np.asarray(case.flow.velocity, float) @ (e / np.linalg.norm(e))) / (
-                abs(float(case.omega)) * float(case.rotor.radius))
+            from .core.inflow import flight_ratios
+
+            lam_c, _ = flight_ratios(case.flow.velocity, case.rotor.axis, case.omega,
+                                     case.rotor.radius)
             if lam_c > 0:
                 out["climb_efficiency"] = float(ct * lam_c / cp)
     elif case.moving and mean["CPin"] > 0 and mean["CD"] < 0:

@@ -318,16 +318,16 @@ class Case:
         else:
             check_positive("omega", self.omega)
         if self.moving and not _is_traced(self.dt) and not _is_traced(self.omega):
-            steps = 2.0 * np.pi / float(self.omega) / float(self.dt)
+            T = 2.0 * np.pi / float(self.omega)
+            steps = T / float(self.dt)
             need = max(3, 2 * self.harmonics + 1)
             if steps < need * (1 - 1e-9):
                 raise FduvlmInputError(
                     "wake.dt", self.dt,
                     f"gives {steps:.3g} wake steps per period; the shed wake of N = "
                     f"{self.harmonics} harmonics needs at least {need} (dt <= T/{need} = "
-                    f"{2 * np.pi / float(self.omega) / need:.4g} s), or it aliases the motion")
-            T = 2.0 * np.pi / float(self.omega)
-            if self.n_wake_rows > 0 and float(self.dt) * self.wake_rows > 1e3 * T:
+                    f"{T / need:.4g} s), or it aliases the motion")
+            if float(self.dt) * self.wake_rows > 1e3 * T:
                 raise FduvlmInputError("wake.dt", self.dt, "the wake spans more than 1000 "
                                        "periods: a unit slip in dt or omega?")
         if self.harmonics == 0 and self.moving and not self.steady_in_rotor_frame():

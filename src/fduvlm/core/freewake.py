@@ -29,7 +29,7 @@ from jax.scipy.sparse.linalg import gmres
 
 from . import harmonic
 from .aic import case_topology, join_grids, lattice_velocity, wake_grids
-from .inflow import momentum_wake
+from .inflow import momentum_wake, rotor_axes
 from .solve import harmonic_solve
 from .uvlm import assemble, shed_circulation, solve_case
 from .wake import prescribed_wake, trailing_edge
@@ -101,9 +101,7 @@ def momentum_start(case, iterations=4, far_rows=0):
     case = free_case(case)
     if case.rotor is None:
         return prescribed_start(case)
-    e = jnp.asarray(case.rotor.axis, dtype=float)
-    e = e / jnp.linalg.norm(e)
-    v_c = jnp.maximum(-jnp.dot(jnp.asarray(case.flow.velocity, dtype=float), e), 0.0)
+    v_c = jnp.maximum(rotor_axes(case)[2], 0.0)
     tip2 = (case.omega * case.rotor.radius) ** 2
 
     def v_of(ct):

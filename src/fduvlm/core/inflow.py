@@ -89,7 +89,8 @@ def default_far_rows(case, model):
 # --- geometry of the displaced wake (eq. 15.1-15.4) ---------------------------------------
 
 
-def _axes(case):
+def rotor_axes(case):
+    """Hub, unit axis, climb speed ``V_c = -v . e`` and in-plane freestream of a rotor."""
     e = jnp.asarray(case.rotor.axis, dtype=float)
     e = e / jnp.linalg.norm(e)
     v = jnp.asarray(case.flow.velocity, dtype=float)
@@ -122,7 +123,7 @@ def displaced(case, times, kappa, depth, radial_descent=False):
     with the in-plane freestream is scaled by ``kappa[a]`` and it is moved ``depth[a]``
     along ``-axis`` (times ``r / R`` for ``radial_descent``, Landgrebe's inboard sheet).
     ``kappa, depth [nw+1]``; returns nodes ``[M, Nw, 3]``."""
-    o, e, _, v_p = _axes(case)
+    o, e, _, v_p = rotor_axes(case)
     ages = jnp.asarray(wake_ages(case))
     R = case.rotor.radius
     out = []
@@ -163,7 +164,7 @@ def glauert_inflow(case, c, iterations=30):
     """Induced velocity ``v_i`` (m/s) at the disk for thrust coefficient ``c`` (eq. 15.3):
     ``2 v_i sqrt(V_p^2 + (V_c + v_i)^2) = c (Omega R)^2`` (``V_c >= 0``), by Newton's method
     from the hover value, which lies above the root; hover ``sqrt(c/2) Omega R``."""
-    _, _, v_c, v_p = _axes(case)
+    _, _, v_c, v_p = rotor_axes(case)
     v_c = jnp.maximum(v_c, 0.0)
     vp2 = jnp.sum(v_p**2)
     rhs = jnp.maximum(c, 0.0) * (case.omega * case.rotor.radius) ** 2
@@ -182,7 +183,7 @@ def momentum_shape(case, v_i, n_sub=8):
     ``dz/ds = V_c + v(z)``, ``v(z) = v_i (1 + z / sqrt(R^2 + z^2))`` integrated with ``n_sub``
     sub-steps per step of age, ``kappa = sqrt((V_c + v_i) / (V_c + v(z)))``, and the induced
     part of the depth (the freestream part is already in the prescribed wake)."""
-    _, _, v_c, _ = _axes(case)
+    _, _, v_c, _ = rotor_axes(case)
     v_c = jnp.maximum(v_c, 0.0)
     v_i = jnp.maximum(v_i, 0.0)
     R = case.rotor.radius

@@ -1,30 +1,61 @@
-"""fduvlm: a frequency-domain-inspired unsteady vortex lattice method with exact gradients."""
+"""fduvlm: a frequency-domain-inspired unsteady vortex lattice method with exact gradients.
 
-import jax
+The public names below are loaded on first use (PEP 562), so that ``fduvlm --help``, the
+list of examples and the case-file reader start without importing JAX. Importing anything
+that computes turns on JAX's float64 mode and the persistent compilation cache
+(:mod:`fduvlm._jaxsetup`); so does ``import fduvlm`` itself, through ``JAX_ENABLE_X64``, for
+JAX arrays a user makes before the first solve.
+"""
 
-jax.config.update("jax_enable_x64", True)
+import os as _os
+import sys as _sys
+from importlib import import_module as _import_module
 
-from .api import Results, solve  # noqa: E402
-from .core.case import Case, Flow, Reference, RotorReference, Surface  # noqa: E402
-from .core.geometry import MeshGeometry, RotorBlade, Wing  # noqa: E402
-from .core.kinematics import (  # noqa: E402
-    Compose,
-    Pitch,
-    Plunge,
-    Rotation,
-    Sampled,
-    Steady,
-    UserMotion,
-    plunge_pitch,
-)
-from .core.uvlm import Solution, solve_case  # noqa: E402
-from .errors import FduvlmInputError  # noqa: E402
+if "jax" in _sys.modules:  # already imported: switch it now
+    _sys.modules["jax"].config.update("jax_enable_x64", True)
+else:  # imported later (by the user or by fduvlm): float64 from the start
+    _os.environ.setdefault("JAX_ENABLE_X64", "1")
 
-__version__ = "0.1.0"
+_NAMES = {
+    "solve": "api", "Results": "api",
+    "Case": "core.case", "Flow": "core.case", "Reference": "core.case",
+    "RotorReference": "core.case", "Surface": "core.case",
+    "MeshGeometry": "core.geometry", "RotorBlade": "core.geometry", "Wing": "core.geometry",
+    "Compose": "core.kinematics", "Pitch": "core.kinematics", "Plunge": "core.kinematics",
+    "Rotation": "core.kinematics", "Sampled": "core.kinematics", "Steady": "core.kinematics",
+    "UserMotion": "core.kinematics", "plunge_pitch": "core.kinematics",
+    "Solution": "core.uvlm", "solve_case": "core.uvlm",
+    "FduvlmInputError": "errors",
+}
 
 __all__ = [
     "Case", "Flow", "Reference", "RotorReference", "Surface", "Wing", "RotorBlade",
     "MeshGeometry", "Steady", "Plunge", "Pitch", "Rotation", "Compose", "Sampled",
     "UserMotion", "plunge_pitch", "Solution", "solve_case", "solve", "Results",
-    "FduvlmInputError",
+    "FduvlmInputError", "__version__",
 ]
+
+
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fduvlm")
+    except PackageNotFoundError:  # pragma: no cover - a source tree without metadata
+        return "unknown"
+
+
+def __getattr__(name):
+    if name == "__version__":
+        v = globals()["__version__"] = _version()
+        return v
+    mod = _NAMES.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'fduvlm' has no attribute {name!r}")
+    value = getattr(_import_module(f".{mod}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -23,11 +23,20 @@ def compiled_solver(case):
     return compiled(_SOLVE, (case,))
 
 
+def _geometry_at_zero(case):
+    return tuple(s.nodes_at(0.0, case.omega) for s in case.surfaces)
+
+
+_GEOMETRY = jax.jit(_geometry_at_zero)
+
+
 def check_case(case):
-    """Validate every input and the geometry at t = 0 (zero-area panels, NaN)."""
+    """Validate every input and the geometry at t = 0 (zero-area panels, NaN): one compiled
+    program for all surfaces (cached by case structure), not eager JAX per operation."""
     case.validate()
-    for k, s in enumerate(case.surfaces):
-        X = np.asarray(s.nodes_at(0.0, case.omega))
+    exe, _ = compiled(_GEOMETRY, (case,))
+    for k, (s, X) in enumerate(zip(case.surfaces, exe(case), strict=True)):
+        X = np.asarray(X)
         if not np.all(np.isfinite(X)):
             raise FduvlmInputError(f"surfaces[{k}] geometry", "non-finite nodes",
                                    "all geometry parameters must be finite")

@@ -116,17 +116,25 @@ def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
     return res
 
 
-def _version():
-    from importlib.metadata import PackageNotFoundError, version
+def _set_cache(args):
+    """Apply ``--cache-dir`` / ``--no-cache`` (through ``FDUVLM_CACHE_DIR``, read when the
+    solver is first imported; re-read if it already was, as in a test calling main)."""
+    if args.no_cache:
+        os.environ["FDUVLM_CACHE_DIR"] = "off"
+    elif args.cache_dir:
+        os.environ["FDUVLM_CACHE_DIR"] = str(Path(args.cache_dir).expanduser())
+    else:
+        return
+    if "fduvlm.core" in sys.modules:
+        from ._jaxsetup import configure
 
-    try:
-        return version("fduvlm")
-    except PackageNotFoundError:  # pragma: no cover - a source tree without metadata
-        return "unknown"
+        configure(force=True)
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog="fduvlm", description=__doc__)
+    from . import _version
+
     p.add_argument("--version", action="version", version=f"fduvlm {_version()}")
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="solve a TOML case file")
@@ -142,8 +150,15 @@ def main(argv=None):
                        help="do not draw coefficients.png and circulation.png")
         q.add_argument("-q", "--quiet", action="store_true",
                        help="print nothing but errors (results.json is still written)")
+        c = q.add_mutually_exclusive_group()
+        c.add_argument("--cache-dir", metavar="DIR", default=None,
+                       help="keep compiled programs in DIR (default: $FDUVLM_CACHE_DIR, else "
+                            "~/.cache/fduvlm/jax); a later run of the same case structure "
+                            "loads them instead of compiling")
+        c.add_argument("--no-cache", action="store_true",
+                       help="do not read or write the compilation cache")
     args = p.parse_args(argv)
-    from .cases import BUILTIN, builtin_case_path
+    from .cases.builtin import BUILTIN, builtin_case_path
 
     try:
         if args.cmd == "example":
@@ -155,6 +170,7 @@ def main(argv=None):
         else:
             path = args.case
             out = args.output or f"{Path(path).stem}_out"
+        _set_cache(args)
         run_case_file(path, out, vtk=not args.no_vtk, plots=not args.no_plots,
                       quiet=args.quiet)
     except FduvlmInputError as err:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import tomllib
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,7 @@ from ..errors import (
     check_vector3,
 )
 from .builders import default_wake, rotor_reference, rotor_surfaces, wing_reference
+from .builtin import BUILTIN, builtin_case_path  # noqa: F401
 
 TOP_KEYS = {"name", "flow", "surface", "surfaces", "motion", "wake", "solver", "reference"}
 FLOW_KEYS = {"velocity", "density"}
@@ -50,13 +50,6 @@ FREE_KEYS = {"solver", "tolerance", "max_iterations", "far_rows"}
 SOLVER_KEYS = {"method", "harmonics", "core", "core_radius", "memory_budget_mb", "periods",
                "ramp_periods"}
 REFERENCE_KEYS = {"area", "chord", "span", "point", "up"}
-BUILTIN = {
-    "plunging_wing": "plunging_wing.toml",
-    "pitching_wing": "pitching_wing.toml",
-    "steady_wing": "steady_wing.toml",
-    "elliptic_wing": "elliptic_wing.toml",
-    "rotor": "rotor.toml",
-}
 
 
 def _check_keys(table, allowed, where):
@@ -92,11 +85,6 @@ def _int(table, key, where, default, minimum):
     if key not in table:
         return default
     return check_int(f"{where}.{key}", table[key], minimum)
-
-
-def builtin_case_path(name: str) -> Path:
-    check_choice("example", name, BUILTIN)
-    return Path(str(resources.files("fduvlm.cases") / "data" / BUILTIN[name]))
 
 
 def load_case(path):

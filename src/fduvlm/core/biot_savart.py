@@ -33,6 +33,7 @@ _TINY4 = 1e-60  # m^4 floor of the denominator (zero-length segment at its own p
 DEFAULT_CORE = 1e-3  # core radius as a fraction of the reference chord
 END_SMOOTHING = 0.1  # end terms smoothed on this fraction of the core radius (eq. 3.1a)
 DEFAULT_BUDGET = 256 * 2**20  # bytes for one chunk's working set
+DENSE = True  # evaluate a block that fits the budget in one piece (False: always chunk)
 
 
 def _components_plain(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
@@ -160,6 +161,10 @@ def map_points(fn, point_args, inst_args=(), budget: int = DEFAULT_BUDGET,
     with leading axes ``[M, P]``.
     """
     M, n = point_args[0].shape[:2]
+    if DENSE and M * n * max(1, n_segments) * floats_per_pair * 8 <= budget:
+        # the whole interaction block fits the budget: one fused block over all points,
+        # ``vmap`` over instances, no loop and no checkpoint (issue 12)
+        return jax.vmap(fn)(tuple(point_args), tuple(inst_args))
     c = chunk_size(n, n_segments, budget, floats_per_pair)
     nchunk = -(-n // c)
     pad = nchunk * c - n

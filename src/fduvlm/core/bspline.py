@@ -4,7 +4,6 @@ applied as constant matrices in JAX."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import BSpline
 
 from ..errors import FduvlmInputError, check_int
 
@@ -34,6 +33,8 @@ def basis(x, ncp: int, degree: int = 3, cluster: float = 0.0):
     B = np.empty((x.size, ncp))
     dB = np.empty((x.size, ncp))
     xx = np.clip(x, 0.0, 1.0 - 1e-14)  # right end belongs to the last interval
+    from scipy.interpolate import BSpline  # here, not at import: 1 s of start-up otherwise
+
     for i in range(ncp):
         c = np.zeros(ncp)
         c[i] = 1.0

@@ -22,15 +22,16 @@ def instance_times(N: int, omega):
     return jnp.arange(M) * (2.0 * jnp.pi / omega) / M
 
 
-def basis(t, N: int, omega):
-    """Fourier basis ``P(t)`` (paper eq. 6): shape ``[..., M]``."""
-    t = jnp.asarray(t)
+def basis(t, N: int, omega, xp=jnp):
+    """Fourier basis ``P(t)`` (paper eq. 6): shape ``[..., M]``. ``xp``: the array module
+    (``numpy`` evaluates concrete inputs without JAX, as :func:`evaluate` does)."""
+    t = xp.asarray(t)
     if N == 0:
-        return jnp.ones(t.shape + (1,))
-    k = jnp.arange(1, N + 1)
+        return xp.ones(t.shape + (1,))
+    k = xp.arange(1, N + 1)
     wt = omega * t[..., None] * k
-    cs = jnp.stack([jnp.cos(wt), jnp.sin(wt)], axis=-1).reshape(t.shape + (2 * N,))
-    return jnp.concatenate([jnp.ones(t.shape + (1,)), cs], axis=-1)
+    cs = xp.stack([xp.cos(wt), xp.sin(wt)], axis=-1).reshape(t.shape + (2 * N,))
+    return xp.concatenate([xp.ones(t.shape + (1,)), cs], axis=-1)
 
 
 def basis_dt(t, N: int, omega):
@@ -65,8 +66,11 @@ def to_fourier(values, N: int):
 
 
 def evaluate(coeffs, t, N: int, omega):
-    """Evaluate a Fourier series (coefficients on axis 0) at times ``t``: ``[len(t), ...]``."""
-    return jnp.tensordot(basis(t, N, omega), coeffs, axes=(-1, 0))
+    """Evaluate a Fourier series (coefficients on axis 0) at times ``t``: ``[len(t), ...]``.
+    Numpy inputs are evaluated with numpy (no JAX dispatch: a results file's plots)."""
+    xp = np if all(isinstance(x, (np.ndarray, float, int, np.floating))
+                   for x in (coeffs, t, omega)) else jnp
+    return xp.tensordot(basis(t, N, omega, xp), coeffs, axes=(-1, 0))
 
 
 def interpolation_weights(t, N: int, omega):

@@ -1,0 +1,134 @@
+"""Start-up (issue 12): the CLI's help and listing import no JAX; the persistent
+compilation cache is on by default, moved or turned off by FDUVLM_CACHE_DIR and the CLI's
+flags, and a second process loads the compiled solve from it instead of compiling."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.unit.test_cli import CASE
+
+
+def _run(code, env=None, timeout=600):
+    e = dict(os.environ)
+    e.pop("FDUVLM_CACHE_DIR", None)
+    e.update(env or {})
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e,
+                       timeout=timeout)
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def test_help_and_listing_import_no_jax():
+    code = ("import sys, contextlib, io\n"
+            "from fduvlm.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    assert main(['example']) == 0\n"
+            "    try:\n"
+            "        main(['--help'])\n"
+            "    except SystemExit:\n"
+            "        pass\n"
+            "import fduvlm, fduvlm.cases\n"
+            "fduvlm.cases.BUILTIN\n"
+            "print(sorted(m for m in ('jax', 'matplotlib', 'meshio', 'scipy') "
+            "if m in sys.modules))\n")
+    assert _run(code).stdout.strip() == "[]"
+
+
+def test_public_names_load_on_first_use():
+    import fduvlm
+
+    for name in fduvlm.__all__:
+        assert getattr(fduvlm, name) is not None
+    assert set(fduvlm.__all__) <= set(dir(fduvlm))
+    with pytest.raises(AttributeError, match="no_such_name"):
+        fduvlm.no_such_name  # noqa: B018
+    from importlib.metadata import version
+
+    assert fduvlm.__version__ == version("fduvlm")
+
+
+_SOLVE = """
+import json, sys
+import jax
+hits = []
+jax.monitoring.register_event_listener(
+    lambda name, **kw: hits.append(name) if name.endswith("cache_hits") else None)
+from fduvlm.cases import steady_wing_case
+import fduvlm
+from fduvlm._jaxsetup import cache_dir
+r = fduvlm.solve(steady_wing_case(span=3.0, chord=0.5, alpha=0.05, nc=1, ns=3))
+print(json.dumps({"dir": cache_dir(), "hits": len(hits), "CL": float(r.mean["CL"]),
+                  "x64": bool(jax.config.jax_enable_x64)}))
+"""
+
+
+def test_second_process_loads_the_compiled_solve_from_the_cache(tmp_path):
+    d = tmp_path / "cache"
+    first = json.loads(_run(_SOLVE, {"FDUVLM_CACHE_DIR": str(d)}).stdout.splitlines()[-1])
+    assert first["dir"] == str(d) and first["x64"]
+    files = sorted(p.name for p in d.iterdir())
+    assert any(n.startswith("jit_solve_case") for n in files), files
+    second = json.loads(_run(_SOLVE, {"FDUVLM_CACHE_DIR": str(d)}).stdout.splitlines()[-1])
+    assert second["hits"] >= 1 and first["hits"] == 0
+    assert second["CL"] == first["CL"]
+    assert sorted(p.name for p in d.iterdir()) == files  # nothing compiled anew
+
+
+def test_cache_off_unwritable_and_default_directory(tmp_path):
+    off = json.loads(_run(_SOLVE, {"FDUVLM_CACHE_DIR": "off"}).stdout.splitlines()[-1])
+    assert off["dir"] is None
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    r = _run(_SOLVE, {"FDUVLM_CACHE_DIR": str(blocker / "cache")})
+    bad = json.loads(r.stdout.splitlines()[-1])
+    assert bad["dir"] is None and bad["CL"] == off["CL"]
+    assert "cannot be used" in r.stderr and "FDUVLM_CACHE_DIR" in r.stderr
+    home = json.loads(_run(_SOLVE, {"XDG_CACHE_HOME": str(tmp_path / "xdg")}).stdout
+                      .splitlines()[-1])
+    assert home["dir"] == str(tmp_path / "xdg" / "fduvlm" / "jax")
+
+
+def test_cli_cache_flags(tmp_path):
+    p = tmp_path / "case.toml"
+    p.write_text(CASE)
+    d = tmp_path / "cli-cache"
+    cmd = [sys.executable, "-m", "fduvlm.cli", "run", str(p), "-o", str(tmp_path / "o"),
+           "-q", "--no-plots", "--no-vtk"]
+    env = {k: v for k, v in os.environ.items() if k != "FDUVLM_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "xdg")
+    r = subprocess.run(cmd + ["--cache-dir", str(d)], env=env, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert any(n.name.startswith("jit_solve_case") for n in d.iterdir())
+    r = subprocess.run(cmd + ["--no-cache"], env=env, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "xdg").exists()  # neither the default directory
+    r = subprocess.run(cmd + ["--no-cache", "--cache-dir", str(d)], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "not allowed with" in r.stderr
+
+
+def test_fourier_evaluation_of_numpy_input_matches_jax():
+    from fduvlm.core import harmonic
+
+    rng = np.random.default_rng(3)
+    c = rng.normal(size=(7, 2))
+    t = np.linspace(0.0, 2.0, 11)
+    a = harmonic.evaluate(c, t, 3, 2.5)
+    assert isinstance(a, np.ndarray)
+    b = harmonic.evaluate(np.asarray(c), t, 3, np.float64(2.5))
+    import jax.numpy as jnp
+
+    j = harmonic.evaluate(jnp.asarray(c), jnp.asarray(t), 3, 2.5)
+    np.testing.assert_allclose(a, np.asarray(j), rtol=1e-14, atol=1e-14)
+    np.testing.assert_array_equal(a, b)
+    # and it is the series: x(t) = a0 + sum a_k cos + b_k sin
+    x = c[0] + sum(c[2 * k - 1] * np.cos(k * 2.5 * t[:, None])
+                   + c[2 * k] * np.sin(k * 2.5 * t[:, None]) for k in range(1, 4))
+    np.testing.assert_allclose(a, x, rtol=1e-13, atol=1e-13)

@@ -1,12 +1,32 @@
+import os
+import shutil
+import tempfile
+
 import jax
 import numpy as np
 import pytest
 
 import fduvlm  # noqa: F401  (turns on float64)
 
+_RUN_CACHE = "FDUVLM_TEST_RUN_CACHE"
+
 
 def pytest_configure(config):
+    """The suite compiles into a fresh persistent compilation cache of its own, shared by
+    the xdist workers of one run (a program compiled by one worker is loaded by the other)
+    and removed at the end: never the user's cache, never an earlier run's. A run started
+    with FDUVLM_CACHE_DIR set uses that instead."""
+    if "FDUVLM_CACHE_DIR" not in os.environ and not os.environ.get("PYTEST_XDIST_WORKER"):
+        d = tempfile.mkdtemp(prefix="fduvlm-test-cache-")
+        os.environ["FDUVLM_CACHE_DIR"] = d
+        os.environ[_RUN_CACHE] = d
     assert jax.config.jax_enable_x64, "fduvlm must run in float64"
+
+
+def pytest_unconfigure(config):
+    d = os.environ.get(_RUN_CACHE)
+    if d and not os.environ.get("PYTEST_XDIST_WORKER"):
+        shutil.rmtree(d, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -85,9 +85,12 @@ class Results:
 
     @property
     def period(self):
+        """Period of the motion ``T = 2 pi / omega`` (s)."""
         return 2.0 * np.pi / self.omega
 
     def to_dict(self):
+        """The JSON-ready dictionary written to results.json (lists, floats, nested
+        dicts; keys in docs/case_files.md)."""
         nc = [s[0] for s in self.shapes]
         ns = [s[1] for s in self.shapes]
         uni = len(set(self.shapes)) == 1

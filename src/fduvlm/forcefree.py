@@ -43,6 +43,8 @@ class ForceFreeResult:
     regularization: dict = field(default_factory=dict)
 
     def to_dict(self):
+        """The JSON-ready summary of the optimisation (method, objective before and
+        after, iterations, convergence, history) written under results.json ``wake``."""
         shape = self.case.wake_shape
         return {
             "model": "force-free", "method": self.method,

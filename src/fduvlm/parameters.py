@@ -36,18 +36,22 @@ class Parameter:
 
 # common parameters with their units (paths as the builders lay cases out)
 def pitch(name="pitch"):
+    """Collective pitch of every ``RotorBlade`` surface (rad)."""
     return Parameter(name, "surfaces[*].geometry.pitch", "rad")
 
 
 def twist(name="twist"):
+    """Linear twist of every surface, root to tip (rad)."""
     return Parameter(name, "surfaces[*].geometry.twist", "rad")
 
 
 def chord(name="chord"):
+    """Root chord of every ``RotorBlade`` surface (m)."""
     return Parameter(name, "surfaces[*].geometry.chord", "m")
 
 
 def omega(name="omega"):
+    """Angular frequency of the motion, or the rotor speed (rad/s)."""
     return Parameter(name, "omega", "rad/s")
 
 
@@ -86,6 +90,7 @@ def plunge_amplitude(name="plunge_amplitude", motion=None):
 
 
 def density(name="rho"):
+    """Fluid density ``flow.density`` (kg/m^3)."""
     return Parameter(name, "flow.density", "kg/m**3")
 
 

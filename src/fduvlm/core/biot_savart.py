@@ -15,9 +15,11 @@ differentiable everywhere, and a segment induces exactly zero velocity on its ow
 particular at its own midpoint, which removes self-induction in the loads without a special
 case).
 
-All evaluations are chunked over field points with ``lax.map`` so that the working set is
-bounded by a memory budget, and each chunk is wrapped in ``jax.checkpoint`` so that reverse
-mode stores only the chunk inputs.
+The evaluation fits the size: when the whole interaction block of all instances (points x
+segments x 24 floats) fits the memory budget it is one fused block, ``vmap`` over the
+instances, with no loop and no checkpoint; beyond it, evaluations are chunked over field
+points with ``lax.map`` so that the working set stays within the budget, and each chunk is
+wrapped in ``jax.checkpoint`` so that reverse mode stores only the chunk inputs.
 """
 
 from __future__ import annotations

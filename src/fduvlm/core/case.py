@@ -71,10 +71,12 @@ class Surface:
 
     @property
     def nc(self):
+        """Chordwise panels of the surface's geometry."""
         return self.geometry.nc
 
     @property
     def ns(self):
+        """Spanwise panels of the surface's geometry."""
         return self.geometry.ns
 
     def nodes_at(self, t, omega):
@@ -82,6 +84,8 @@ class Surface:
         return self.motion.apply(self.geometry.nodes(), t, omega)
 
     def validate(self):
+        """Check that geometry and motion are fduvlm types and validate both; returns
+        self or raises :class:`~fduvlm.FduvlmInputError`."""
         for attr in ("nodes", "validate"):
             if not callable(getattr(self.geometry, attr, None)):
                 raise FduvlmInputError(f"surface {self.name!r} geometry", self.geometry,
@@ -105,6 +109,8 @@ class Flow:
     density: float = 1.225
 
     def validate(self):
+        """Check the velocity (finite 3-vector, at most ``MAX_SPEED``) and density
+        (positive); returns self or raises :class:`~fduvlm.FduvlmInputError`."""
         check_vector3("flow.velocity", self.velocity)
         check_positive("flow.density", self.density)
         if not _is_traced(self.velocity):
@@ -128,6 +134,7 @@ class Reference:
     up: tuple = (0.0, 0.0, 1.0)
 
     def validate(self):
+        """Check area, chord, span (positive), point and up (3-vectors); returns self."""
         check_positive("reference.area", self.area)
         check_positive("reference.chord", self.chord)
         check_positive("reference.span", self.span)
@@ -146,6 +153,7 @@ class RotorReference:
     axis: tuple = (0.0, 0.0, 1.0)
 
     def validate(self):
+        """Check radius (positive), hub and axis (non-zero 3-vector); returns self."""
         check_positive("rotor.radius", self.radius)
         check_vector3("rotor.hub", self.hub)
         check_vector3("rotor.axis", self.axis, nonzero=True)
@@ -248,6 +256,7 @@ class Case:
 
     @property
     def n_instances(self):
+        """Number of time instances ``M = 2N + 1`` (theory eq. 2.2)."""
         return 2 * self.harmonics + 1
 
     @property
@@ -257,6 +266,7 @@ class Case:
 
     @property
     def moving(self):
+        """True if any surface moves (a steady case may use N = 0)."""
         return any(getattr(s.motion, "moving", True) for s in self.surfaces)
 
     def replace(self, **kw):

@@ -93,6 +93,8 @@ class Wing:
     name: str = "wing"
 
     def validate(self):
+        """Check every field (span, chords, angles within their limits, panel counts,
+        spacings, planform); returns self or raises :class:`~fduvlm.FduvlmInputError`."""
         check_positive("surface.span", self.span)
         check_positive("surface.chord", self.root_chord)
         if self.tip_chord is not None:
@@ -115,6 +117,8 @@ class Wing:
 
     @property
     def area(self):
+        """Planform area (m^2): trapezoid ``(c_root + c_tip) b / 2``, or elliptic
+        ``pi b c_root / 4``."""
         ct = self.root_chord if self.tip_chord is None else self.tip_chord
         if self.planform == "elliptic":
             return jnp.pi / 4.0 * self.span * self.root_chord
@@ -122,6 +126,7 @@ class Wing:
 
     @property
     def mean_chord(self):
+        """Mean geometric chord ``area / span`` (m)."""
         return self.area / self.span
 
     def nodes(self):
@@ -149,6 +154,7 @@ class Wing:
         return pts + jnp.asarray(self.origin, dtype=pts.dtype)
 
     def replace(self, **kw):
+        """A copy with the given fields replaced (``dataclasses.replace``)."""
         return replace(self, **kw)
 
 
@@ -180,6 +186,8 @@ class RotorBlade:
     name: str = "blade"
 
     def validate(self):
+        """Check every field (radius, chords, cutout, pitch and twist within 70 deg,
+        panel counts, spacings); returns self or raises :class:`~fduvlm.FduvlmInputError`."""
         check_positive("surface.radius", self.radius)
         check_positive("surface.chord", self.chord)
         if self.tip_chord is not None:
@@ -197,6 +205,7 @@ class RotorBlade:
         return self
 
     def frame(self):
+        """The rotor frame ``(e1, e2, e3)``, ``e3`` along the rotor axis (:func:`rotor_frame`)."""
         return rotor_frame(jnp.asarray(self.axis, dtype=float))
 
     def nodes(self):
@@ -220,6 +229,7 @@ class RotorBlade:
         return glob + jnp.asarray(self.hub, dtype=glob.dtype)
 
     def replace(self, **kw):
+        """A copy with the given fields replaced (``dataclasses.replace``)."""
         return replace(self, **kw)
 
 
@@ -245,6 +255,8 @@ class MeshGeometry:
 
     @classmethod
     def from_array(cls, points, name="mesh"):
+        """Build from a node array ``points[nc+1, ns+1, 3]`` (m; i chordwise from the
+        leading edge, j spanwise); refuses other shapes and non-finite values."""
         arr = np.asarray(points, dtype=float)
         if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[0] < 2 or arr.shape[1] < 2:
             raise FduvlmInputError(
@@ -254,7 +266,9 @@ class MeshGeometry:
         return cls(jnp.asarray(arr), arr.shape[0] - 1, arr.shape[1] - 1, name)
 
     def validate(self):
+        """Nothing beyond :meth:`from_array`'s checks; returns self."""
         return self
 
     def nodes(self):
+        """The given panel corner nodes ``[nc+1, ns+1, 3]``."""
         return self.points

@@ -26,13 +26,16 @@ class Steady:
     """No motion."""
 
     def apply(self, X0, t, omega):
+        """The nodes ``X0`` unchanged (no motion)."""
         return X0
 
     @property
     def moving(self):
+        """False: a steady surface (N = 0 is exact for it)."""
         return False
 
     def validate(self):
+        """Nothing to check; returns self."""
         return self
 
 
@@ -46,6 +49,7 @@ class Plunge:
     phase: float = 0.0
 
     def apply(self, X0, t, omega):
+        """Nodes ``X0[..., 3]`` translated by ``h(t)`` along the unit ``direction`` (eq. 5.1)."""
         d = jnp.asarray(self.direction, dtype=float)
         d = d / jnp.linalg.norm(d)
         return X0 + self.amplitude * jnp.sin(omega * t + self.phase) * d
@@ -53,6 +57,8 @@ class Plunge:
     moving = True
 
     def validate(self):
+        """Check amplitude, direction (non-zero 3-vector) and phase; returns self
+        or raises :class:`~fduvlm.FduvlmInputError`."""
         check_finite("motion.amplitude", self.amplitude)
         check_vector3("motion.direction", self.direction, nonzero=True)
         check_finite("motion.phase", self.phase)
@@ -72,6 +78,8 @@ class Pitch:
     mean: float = 0.0
 
     def apply(self, X0, t, omega):
+        """Nodes ``X0[..., 3]`` rotated by ``theta(t)`` about ``axis`` through ``pivot``
+        (eq. 5.2)."""
         p = jnp.asarray(self.pivot, dtype=float)
         th = self.mean + self.amplitude * jnp.sin(omega * t + self.phase)
         return p + rotate(X0 - p, jnp.asarray(self.axis, dtype=float), th)
@@ -79,6 +87,8 @@ class Pitch:
     moving = True
 
     def validate(self):
+        """Check the amplitude and mean angle (at most 45 deg), axis, pivot and phase;
+        returns self or raises :class:`~fduvlm.FduvlmInputError`."""
         check_angle("motion.amplitude", self.amplitude, 45.0)
         check_angle("motion.mean", self.mean, 45.0)
         check_vector3("motion.pivot", self.pivot)
@@ -96,12 +106,15 @@ class Rotation:
     axis: tuple = (0.0, 0.0, 1.0)
 
     def apply(self, X0, t, omega):
+        """Nodes ``X0[..., 3]`` rotated by ``omega t`` about ``axis`` through ``hub`` (eq. 5.3)."""
         h = jnp.asarray(self.hub, dtype=float)
         return h + rotate(X0 - h, jnp.asarray(self.axis, dtype=float), omega * t)
 
     moving = True
 
     def validate(self):
+        """Check the axis (non-zero 3-vector) and hub; returns self or raises
+        :class:`~fduvlm.FduvlmInputError`."""
         check_vector3("motion.hub", self.hub)
         check_vector3("motion.axis", self.axis, nonzero=True)
         return self
@@ -115,6 +128,7 @@ class Compose:
     motions: tuple = ()
 
     def apply(self, X0, t, omega):
+        """Apply every motion of ``motions`` in order to ``X0[..., 3]`` at time ``t`` (eq. 5.4)."""
         X = X0
         for m in self.motions:
             X = m.apply(X, t, omega)
@@ -122,9 +136,11 @@ class Compose:
 
     @property
     def moving(self):
+        """True if any of the composed motions moves."""
         return any(m.moving for m in self.motions)
 
     def validate(self):
+        """Validate every composed motion; returns self."""
         for m in self.motions:
             m.validate()
         return self
@@ -144,11 +160,13 @@ class UserMotion:
     fn: Callable = None
 
     def apply(self, X0, t, omega):
+        """The user's ``fn(X0, t, omega)``: node positions ``[..., 3]`` at time ``t``."""
         return self.fn(X0, t, omega)
 
     moving = True
 
     def validate(self):
+        """Check that ``fn`` is callable; returns self."""
         if not callable(self.fn):
             raise FduvlmInputError("motion.fn", self.fn, "must be a callable (X0, t, omega) -> X")
         return self
@@ -167,12 +185,16 @@ class Sampled:
     N: int = 0
 
     def apply(self, X0, t, omega):
+        """Node positions at time ``t``: the trigonometric interpolant (eq. 2.5) of the M
+        sampled node arrays (``X0`` is not used)."""
         w = harmonic.interpolation_weights(t, self.N, omega)
         return jnp.tensordot(w, self.samples, axes=(-1, 0))
 
     moving = True
 
     def validate(self):
+        """Check that ``samples`` has shape ``[2N+1, nc+1, ns+1, 3]`` and is finite; returns
+        self or raises :class:`~fduvlm.FduvlmInputError`."""
         s = np.asarray(self.samples)
         if s.ndim != 4 or s.shape[0] != harmonic.n_instances(self.N) or s.shape[3] != 3:
             raise FduvlmInputError(

@@ -19,6 +19,7 @@ class BoundMeshComp(ExplicitStage, om.JaxExplicitComponent):
     """
 
     def setup(self):
+        """Declare the parameter inputs and the bound-lattice outputs (shapes from the case)."""
         n = sizes(self.case)
         M, P, Nn = n["M"], n["P"], n["Nn"]
         self.add_parameter_inputs()
@@ -31,6 +32,8 @@ class BoundMeshComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("centroid", shape=(M, P, 3), units="m")
 
     def compute_primal(self, *params):
+        """Bound lattice and its velocity at the instances for these parameter values
+        (core: ``aic.bound_states``, theory sec. 4-5)."""
         case = self.case_with(params)
         geo, dot = bound_states(case, self.times(case))
         return (geo["nodes"], dot["nodes"], geo["colloc"], dot["colloc"], geo["normal"],

@@ -27,6 +27,7 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
     """
 
     def setup(self):
+        """Declare ``A``, ``C``, ``b`` and ``gamma`` and jit the factorisation and solves."""
         n = sizes(self.case)
         M, P, nte = n["M"], n["P"], n["nte"]
         self.add_input("A", shape=(M, P, P), units="1/m")
@@ -41,13 +42,16 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
 
     @property
     def te(self):
+        """Global indices of the trailing-edge rings ``[nte]`` (static)."""
         return case_topology(self.case).te
 
     def compute_primal(self, A, C, b, gamma):
+        """The residual of eq. 7.3, ``L(A, C) gamma - b``."""
         return apply_operator(A, C, jnp.asarray(self.te), gamma) - b
 
     def apply_nonlinear(self, inputs, outputs, residuals, discrete_inputs=None,
                         discrete_outputs=None):
+        """Residual of eq. 7.3 at the current inputs and outputs."""
         x = tuple(inputs.values()) + tuple(outputs.values())
         residuals.set_vals(self._jax_fns()["primal"](*x))
 
@@ -69,14 +73,17 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
         return self._factors[1]
 
     def solve_nonlinear(self, inputs, outputs):
+        """``gamma`` by the direct Schur-complement solve (eq. 7.4-7.6)."""
         # the same Schur-complement solve as core.solve.harmonic_solve; its factors are kept
         # for linearize / solve_linear at this point
         outputs["gamma"] = self._fwd(self._factors_for(inputs), inputs["b"])
 
     def linearize(self, inputs, outputs, partials):
+        """Factorise at this point (kept for :meth:`solve_linear`)."""
         self._factors_for(inputs)
 
     def solve_linear(self, d_outputs, d_residuals, mode):
+        """Apply the kept factors (fwd) or their transpose (rev: the adjoint, eq. 7.7)."""
         if mode == "fwd":
             d_outputs["gamma"] = self._fwd(self._factors[1], d_residuals["gamma"])
         else:

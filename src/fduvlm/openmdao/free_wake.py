@@ -22,12 +22,16 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
     """
 
     def initialize(self):
+        """Options: the case, its parameters, and the free-wake ``solver``, ``tolerance``
+        and ``max_iterations`` (:func:`fduvlm.freewake.solve_free`)."""
         super().initialize()
         self.options.declare("solver", default=DEFAULT_METHOD, values=METHODS)
         self.options.declare("tolerance", default=1e-10, types=float)
         self.options.declare("max_iterations", default=None, types=(int, type(None)))
 
     def setup(self):
+        """Declare the parameter inputs and ``wake_nodes`` [M, Nw, 3] (m) and the
+        relative residual reached."""
         from ..core.freewake import free_case
 
         self.options["case"] = free_case(self.options["case"])  # no inflow model, far rows
@@ -37,10 +41,13 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("free_wake_residual", shape=(1,))
 
     def get_self_statics(self):
+        """Static values of the jitted compute (the case and the solver options)."""
         o = self.options
         return super().get_self_statics() + (o["solver"], o["tolerance"], o["max_iterations"])
 
     def compute_primal(self, *params):
+        """Wake nodes of the converged periodic free wake (eq. 14.1) for these
+        parameters; derivatives by the implicit function theorem (eq. 14.6)."""
         o = self.options
         case = self.case_with(params)
         Y, rep = solve_wake(case, method=o["solver"], tol=o["tolerance"],

@@ -30,6 +30,8 @@ class UVLMGroup(om.Group):
     """
 
     def initialize(self):
+        """Options: ``case``, ``parameters`` (design inputs), ``force_free`` (add the
+        wake residual stage), ``regularization``, ``free_wake`` and ``free_wake_options``."""
         self.options.declare("case", recordable=False)
         self.options.declare("parameters", default=(), recordable=False)
         self.options.declare("force_free", default=None, types=(bool, type(None)))
@@ -40,6 +42,8 @@ class UVLMGroup(om.Group):
                              recordable=False)
 
     def setup(self):
+        """Add and connect the stages for the case (refusing combinations the group
+        cannot represent, such as a rotor inflow model) and set the linear solver."""
         case = self.options["case"]
         case.validate()
         if self.options["free_wake"]:

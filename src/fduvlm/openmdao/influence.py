@@ -21,6 +21,7 @@ class InfluenceComp(ExplicitStage, om.JaxExplicitComponent):
     """
 
     def setup(self):
+        """Declare the lattice and wake inputs and the ``A``, ``C``, ``b`` outputs."""
         n = sizes(self.case)
         M, P, Nn, Nw, nte = n["M"], n["P"], n["Nn"], n["Nw"], n["nte"]
         self.add_input("bound_nodes", shape=(M, Nn, 3), units="m")
@@ -34,6 +35,7 @@ class InfluenceComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("b", shape=(M, P), units="m/s")
 
     def compute_primal(self, *args):
+        """Bound AIC, folded wake influence and right-hand side (eq. 7.1-7.2)."""
         (nodes, colloc, colloc_dot, normal, wake), params = split(args, self.n_params)
         case = self.case_with(params)
         geo = dict(nodes=nodes, colloc=colloc, normal=normal)

@@ -30,6 +30,8 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
     """
 
     def setup(self):
+        """Declare the lattice, wake and circulation inputs and the force, moment and
+        coefficient outputs (per instance and period means)."""
         n = sizes(self.case)
         M, P, Nn, Nw = n["M"], n["P"], n["Nn"], n["Nw"]
         self.add_input("gamma", shape=(M, P), units="m**2/s")
@@ -48,6 +50,7 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
             self.add_output(f"{k}_mean", shape=(1,))
 
     def compute_primal(self, *args):
+        """Loads and coefficients of the solved circulation (eq. 8.1-8.7)."""
         (G, nodes, nodes_dot, normal, area, centroid, wake), params = split(args, self.n_params)
         case = self.case_with(params)
         top = case_topology(case)

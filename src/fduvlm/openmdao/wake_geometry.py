@@ -19,6 +19,8 @@ class WakeGeometryComp(ExplicitStage, om.JaxExplicitComponent):
     """
 
     def setup(self):
+        """Declare the parameter (and wake control point) inputs and the wake node and
+        marker velocity outputs."""
         n = sizes(self.case)
         self._shaped = shaped(self.case)
         if self._shaped:
@@ -29,6 +31,8 @@ class WakeGeometryComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("wake_velocity", shape=(n["M"], n["Nw"], 3), units="m/s")
 
     def compute_primal(self, *args):
+        """Wake nodes ``[M, Nw, 3]`` and marker velocities at the instances (eq. 6.1,
+        13.3-13.5)."""
         cp, params = (args[0], args[1:]) if self._shaped else (None, args)
         case = self.case_with(params, cp)
         X, U = wake_nodes_and_velocity(case, self.times(case))

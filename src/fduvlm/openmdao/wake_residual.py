@@ -23,11 +23,14 @@ class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
     """
 
     def initialize(self):
+        """Options: the case, its parameters and the ``regularization`` weights."""
         super().initialize()
         self.options.declare("regularization", default=None, types=(dict, type(None)),
                              recordable=False, desc="{family: weight}, the paper's r1..r6")
 
     def setup(self):
+        """Declare the lattice, wake and circulation inputs and the residual and
+        objective outputs."""
         n = sizes(self.case)
         M, P, Nn, Nw = n["M"], n["P"], n["Nn"], n["Nw"]
         self._shaped = shaped(self.case)
@@ -42,6 +45,7 @@ class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("wake_objective", shape=(1,))
 
     def compute_primal(self, *args):
+        """Wake-node residual and the dimensionless objective J (eq. 13.6-13.6a)."""
         stage, params = split(args, self.n_params)
         G, nodes, X, U = stage[:4]
         case = self.case_with(params, stage[4] if self._shaped else None)

@@ -4,9 +4,9 @@ of the answers a user reads, one choice at a time from the defaults (docs/choosi
 Plunging wing: AR 4, k = 0.5, h = c/4 (the paper's case); first-harmonic lift amplitude
 |CL_1| and mean CD against N, chordwise panels, spanwise panels, steps per period, wake
 length and core radius. Rotor in axial climb (the paper's rotor: 2 blades, 45 deg pitch,
-advance ratio 0.313): mean CT against spanwise panels, steps per revolution and wake revolutions. Every row
-prints the value, its change from the finest setting and the solve time (compile apart);
-writes convergence.png.
+advance ratio 0.313): mean CT against spanwise panels, steps per revolution and wake
+revolutions. Every row prints the value, its change from the finest setting and the solve
+time (compile apart); writes convergence.png.
 
 Run: python examples/convergence.py [--out DIR] [--quick]
 (``--quick`` or FDUVLM_EXAMPLE_QUICK=1: two settings per study on small lattices, for the

@@ -1,14 +1,19 @@
 """Ahead-of-time compilation with a cache keyed by argument structure, so that a caller can
-report compile time apart from run time."""
+report compile time apart from run time. The in-process cache is bounded (least recently
+used first out, :data:`MAX_ENTRIES`): a sweep over many case structures does not keep every
+executable alive; an evicted structure is reloaded from the persistent compilation cache
+(:mod:`fduvlm._jaxsetup`) when it returns."""
 
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 
 import jax
 import numpy as np
 
-CACHE: dict = {}
+MAX_ENTRIES = 32
+CACHE: OrderedDict = OrderedDict()
 
 
 def _abstract(x):
@@ -30,8 +35,11 @@ def compiled(fn, args, static=None):
     leaves, tree = jax.tree_util.tree_flatten(args)
     key = (fn, tree, tuple(_abstract(x) for x in leaves), tuple(sorted(static.items())))
     if key in CACHE:
+        CACHE.move_to_end(key)
         return CACHE[key], 0.0
     t0 = time.perf_counter()
     exe = fn.lower(*args, **static).compile()
     CACHE[key] = exe
+    while len(CACHE) > MAX_ENTRIES:
+        CACHE.popitem(last=False)
     return exe, time.perf_counter() - t0

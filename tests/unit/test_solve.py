@@ -70,3 +70,23 @@ def test_compile_cache_keys_on_leaf_types():
           for a in (1, 1.0, np.float32(1.0))]
     assert cl[0] == cl[1]
     assert abs(cl[2] - cl[0]) <= 1e-12 * abs(cl[0])
+
+
+def test_compile_cache_is_bounded_least_recently_used_first(monkeypatch):
+    import jax.numpy as jnp
+
+    from fduvlm import _compile
+
+    monkeypatch.setattr(_compile, "MAX_ENTRIES", 3)
+    monkeypatch.setattr(_compile, "CACHE", type(_compile.CACHE)())
+    fn = jax.jit(lambda x: 2.0 * x)
+    for n in (1, 2, 3):
+        _compile.compiled(fn, (jnp.zeros(n),))
+    _, t = _compile.compiled(fn, (jnp.zeros(1),))  # a hit: refreshes n = 1
+    assert t == 0.0
+    _compile.compiled(fn, (jnp.zeros(4),))  # evicts n = 2, the least recently used
+    shapes = [k[2][0][0] for k in _compile.CACHE]
+    assert shapes == [(3,), (1,), (4,)]
+    exe, t = _compile.compiled(fn, (jnp.zeros(2),))  # compiled again
+    assert t > 0.0 and len(_compile.CACHE) == 3
+    np.testing.assert_array_equal(exe(jnp.ones(2)), [2.0, 2.0])

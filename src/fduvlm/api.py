@@ -11,7 +11,8 @@ import numpy as np
 from ._compile import compiled
 from .core import harmonic
 from .core.aic import case_topology
-from .core.lattice import check_panels
+from .core.geometry import MeshGeometry
+from .core.lattice import check_chord_order, check_overlap, check_panels
 from .core.uvlm import solve_case
 from .errors import FduvlmInputError, finite_or_raise
 
@@ -24,23 +25,35 @@ def compiled_solver(case):
 
 
 def _geometry_at_zero(case):
-    return tuple(s.nodes_at(0.0, case.omega) for s in case.surfaces)
+    """Panel nodes of every surface at t = 0 and their velocities (eq. 5.5)."""
+    from .core.kinematics import positions_and_velocities
+
+    return tuple(positions_and_velocities(lambda t, s=s: s.nodes_at(t, case.omega), 0.0)
+                 for s in case.surfaces)
 
 
 _GEOMETRY = jax.jit(_geometry_at_zero)
 
 
 def check_case(case):
-    """Validate every input and the geometry at t = 0 (zero-area panels, NaN): one compiled
-    program for all surfaces (cached by case structure), not eager JAX per operation."""
+    """Validate every input and the geometry at t = 0: finite nodes, no zero-area panel, the
+    trailing edge of a user mesh (the last chordwise row, where the wake is shed)
+    downstream of its leading edge in the flow it sees, no two surfaces on top of each other. One
+    compiled program for all surfaces (cached by case structure), not eager JAX."""
     case.validate()
     exe, _ = compiled(_GEOMETRY, (case,))
-    for k, (s, X) in enumerate(zip(case.surfaces, exe(case), strict=True)):
-        X = np.asarray(X)
-        if not np.all(np.isfinite(X)):
+    grids = []
+    for k, (s, (X, Xdot)) in enumerate(zip(case.surfaces, exe(case), strict=True)):
+        X, Xdot = np.asarray(X), np.asarray(Xdot)
+        where = f"surfaces[{k}] ({s.name})"
+        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Xdot))):
             raise FduvlmInputError(f"surfaces[{k}] geometry", "non-finite nodes",
                                    "all geometry parameters must be finite")
-        check_panels(X, f"surfaces[{k}] ({s.name})")
+        check_panels(X, where)
+        if isinstance(s.geometry, MeshGeometry):  # the builders' lattices are ordered
+            check_chord_order(X, np.asarray(case.flow.velocity, dtype=float) - Xdot, where)
+        grids.append(X)
+    check_overlap(grids, [f"surfaces[{k}] ({s.name})" for k, s in enumerate(case.surfaces)])
     return case
 
 

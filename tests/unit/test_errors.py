@@ -161,3 +161,38 @@ def test_unknown_coefficient_and_missing_file(tmp_path):
         load_case(bad)
     np.testing.assert_allclose(res.coefficient("CL", [0.0, 1.0]), res.mean["CL"])
     assert math.isfinite(res.mean["CL"])
+
+
+def _mesh_case(X, *more):
+    surfs = tuple(f.Surface(f.MeshGeometry.from_array(x), f.Steady(), name=f"m{k}")
+                  for k, x in enumerate((X,) + more))
+    return f.Case(surfs, flow=f.Flow((1.0, 0.0, 0.0), 1.0),
+                  reference=f.Reference(4.0, 1.0, 4.0), omega=1.0, dt=0.5, harmonics=0,
+                  wake_rows=4)
+
+
+def test_mesh_given_trailing_edge_first_is_refused():
+    X = np.asarray(f.Wing(span=4.0, nc=2, ns=4, incidence=0.05).nodes())
+    check_case(_mesh_case(X))  # leading edge first: accepted
+    check_case(_mesh_case(X[:, ::-1]))  # span reversed: the same lattice, accepted
+    with pytest.raises(FduvlmInputError, match=r"m0.*chordwise node order.*points\[::-1\]"):
+        check_case(_mesh_case(X[::-1]))
+    # a rotor blade: the flow it sees is its own motion (hover, no freestream)
+    from fduvlm.cases import rotor_case
+
+    r = rotor_case(nc=1, ns=2, advance_ratio=0.0, harmonics=0, inflow="freestream")
+    check_case(r)
+    b = r.surfaces[0]
+    Xb = np.asarray(b.geometry.nodes())[::-1]
+    bad = r.replace(surfaces=(f.Surface(f.MeshGeometry.from_array(Xb), b.motion, name="rb"),)
+                    + r.surfaces[1:])
+    with pytest.raises(FduvlmInputError, match="rb.*chordwise node order"):
+        check_case(bad)
+
+
+def test_coincident_surfaces_are_refused_and_a_biplane_is_not():
+    X = np.asarray(f.Wing(span=4.0, nc=2, ns=4).nodes())
+    with pytest.raises(FduvlmInputError, match=r"surfaces\[0\] \(m0\) and surfaces\[1\] \(m1\)"
+                                               r".*on top of each other"):
+        check_case(_mesh_case(X, X.copy()))
+    check_case(_mesh_case(X, X + np.array([0.0, 0.0, 0.5])))  # a biplane, gap c/2

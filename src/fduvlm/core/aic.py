@@ -14,7 +14,13 @@ from . import harmonic
 from .biot_savart import induced_velocity, ring_normalwash
 from .inflow import inflow_wake
 from .kinematics import positions_and_velocities
-from .lattice import GridTopology, collocation_points, panel_normals_areas, ring_nodes
+from .lattice import (
+    GridTopology,
+    collocation_points,
+    grid_centroids,
+    panel_normals_areas,
+    ring_nodes,
+)
 from .wake import prescribed_wake, shaped_wake, wake_ages
 
 
@@ -91,14 +97,8 @@ def ring_centroids(top: Topology, nodes):
     out = []
     for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True):
         R = nodes[..., sl, :].reshape(nodes.shape[:-2] + (nc + 1, ns + 1, 3))
-        out.append(_grid_centroids(R).reshape(nodes.shape[:-2] + (-1, 3)))
+        out.append(grid_centroids(R).reshape(nodes.shape[:-2] + (-1, 3)))
     return jnp.concatenate(out, axis=-2)
-
-
-def _grid_centroids(R):
-    """Ring centroids ``[..., nc, ns, 3]`` of a ring-node grid ``[..., nc+1, ns+1, 3]``."""
-    return 0.25 * (R[..., :-1, :-1, :] + R[..., 1:, :-1, :] + R[..., :-1, 1:, :]
-                   + R[..., 1:, 1:, :])
 
 
 def case_topology(case) -> Topology:
@@ -117,7 +117,7 @@ def bound_state(case, t):
         col.append(collocation_points(X).reshape(-1, 3))
         nrm.append(n.reshape(-1, 3))
         area.append(a.reshape(-1))
-        cen.append(_grid_centroids(R).reshape(-1, 3))
+        cen.append(grid_centroids(R).reshape(-1, 3))
     cat = jnp.concatenate
     return dict(nodes=cat(nodes), colloc=cat(col), normal=cat(nrm), area=cat(area),
                 centroid=cat(cen))

@@ -38,12 +38,23 @@ def panel_normals_areas(X):
     return c / norm[..., None], 0.5 * norm
 
 
+def grid_centroids(R):
+    """Centroids ``[..., nc, ns, 3]`` (the mean of the four corners) of the quadrilaterals of
+    a node grid ``[..., nc+1, ns+1, 3]``; numpy in, numpy out (JAX in, JAX out)."""
+    return 0.25 * (R[..., :-1, :-1, :] + R[..., 1:, :-1, :] + R[..., :-1, 1:, :]
+                   + R[..., 1:, 1:, :])
+
+
+def _areas(X):
+    """Panel areas ``[nc, ns]`` of a concrete node grid (half the diagonals' cross product)."""
+    return 0.5 * np.linalg.norm(np.cross(X[1:, 1:] - X[:-1, :-1], X[:-1, 1:] - X[1:, :-1]),
+                                axis=-1)
+
+
 def check_panels(X, name="surface"):
     """Reject zero-area panels in a concrete node array (before any solve)."""
     X = np.asarray(X)
-    d1 = X[1:, 1:] - X[:-1, :-1]
-    d2 = X[:-1, 1:] - X[1:, :-1]
-    area = 0.5 * np.linalg.norm(np.cross(d1, d2), axis=-1)
+    area = _areas(X)
     scale = max(float(np.ptp(X.reshape(-1, 3), axis=0).max()), 1e-300)
     bad = np.argwhere(area <= 1e-12 * scale**2)
     if bad.size:
@@ -51,6 +62,54 @@ def check_panels(X, name="surface"):
         raise FduvlmInputError(
             f"{name} panel ({i}, {j})", f"area {area[i, j]:.3e} m^2",
             "panels must have non-zero area; check chord, span and the node order")
+
+
+def check_chord_order(X, v_rel, name="surface"):
+    """Reject a lattice whose chordwise node order runs against the flow it sees: the wake is
+    shed from the last chordwise row (eq. 6.1), so a mesh given trailing edge first would
+    shed it from the leading edge — a solve that runs and is wrong. ``X[nc+1, ns+1, 3]``
+    concrete nodes, ``v_rel[nc+1, ns+1, 3]`` the flow relative to them (``v_inf - xdot``).
+    Refused only when the trailing edge is upstream at every station that sees flow (a
+    retreating rotor blade in reverse flow has it upstream over part of its span, rightly);
+    where the surface sees no flow at t = 0 the check is skipped."""
+    chord = X[-1] - X[0]  # leading to trailing edge, per spanwise station
+    v = v_rel[-1]
+    speed = np.linalg.norm(v, axis=-1)
+    seen = speed > 1e-9 * max(float(speed.max()), 1e-300)
+    if not seen.any() or float(speed.max()) == 0.0:
+        return
+    cos = np.sum(chord * v, -1)[seen] / (np.linalg.norm(chord, axis=-1)[seen] * speed[seen])
+    if np.all(cos < 0.0):
+        raise FduvlmInputError(
+            f"{name} chordwise node order", f"trailing edge upstream at "
+            f"{int(np.sum(cos < 0.0))} of {cos.size} stations (mean cos {np.mean(cos):+.2f} "
+            "between chord and relative flow)",
+            "the first chordwise row must be the leading edge and the last the trailing edge, "
+            "where the wake is shed: reverse the mesh's first axis (points[::-1])")
+
+
+def check_overlap(grids, names):
+    """Reject two surfaces whose panels lie on top of each other (coincident lattices make
+    the influence matrix singular: two rings, one collocation point). ``grids``: concrete
+    node arrays ``[nc+1, ns+1, 3]``; coincident means a panel centroid of one within 1e-6 of
+    the smaller panel size of a panel centroid of the other."""
+    if len(grids) < 2:
+        return
+    from scipy.spatial import cKDTree
+
+    cen = [grid_centroids(X).reshape(-1, 3) for X in grids]
+    size = [float(np.sqrt(_areas(X).min())) for X in grids]
+    trees = [cKDTree(c) for c in cen]
+    for a in range(len(grids)):
+        for b in range(a + 1, len(grids)):
+            tol = 1e-6 * min(size[a], size[b])
+            d, i = trees[b].query(cen[a], k=1)
+            j = int(np.argmin(d))
+            if d[j] <= tol:
+                raise FduvlmInputError(
+                    f"{names[a]} and {names[b]}", f"panel centroids {d[j]:.2e} m apart",
+                    "two surfaces lie on top of each other (coincident lattices make the "
+                    "influence matrix singular); move or remove one")
 
 
 @dataclass(frozen=True)

@@ -15,11 +15,12 @@ differentiable everywhere, and a segment induces exactly zero velocity on its ow
 particular at its own midpoint, which removes self-induction in the loads without a special
 case).
 
-The evaluation fits the size: when the whole interaction block of all instances (points x
-segments x 24 floats) fits the memory budget it is one fused block, ``vmap`` over the
-instances, with no loop and no checkpoint; beyond it, evaluations are chunked over field
-points with ``lax.map`` so that the working set stays within the budget, and each chunk is
-wrapped in ``jax.checkpoint`` so that reverse mode stores only the chunk inputs.
+All evaluations are chunked over field points with ``lax.map`` so that the working set is
+bounded by a memory budget, and each chunk is wrapped in ``jax.checkpoint`` so that reverse
+mode stores only the chunk inputs. (One dense fused block, ``vmap`` over instances, without
+loop or checkpoint, when the block fits the budget, was measured in session 6 on the paper's
+case: solve 135 vs 145 ms, its gradient 720 vs 592 ms — no gain forward, slower in reverse —
+and was not kept.)
 """
 
 from __future__ import annotations
@@ -35,7 +36,6 @@ _TINY4 = 1e-60  # m^4 floor of the denominator (zero-length segment at its own p
 DEFAULT_CORE = 1e-3  # core radius as a fraction of the reference chord
 END_SMOOTHING = 0.1  # end terms smoothed on this fraction of the core radius (eq. 3.1a)
 DEFAULT_BUDGET = 256 * 2**20  # bytes for one chunk's working set
-DENSE = True  # evaluate a block that fits the budget in one piece (False: always chunk)
 
 
 def _components_plain(px, py, pz, ax, ay, az, r0x, r0y, r0z, l2, e2):
@@ -163,10 +163,6 @@ def map_points(fn, point_args, inst_args=(), budget: int = DEFAULT_BUDGET,
     with leading axes ``[M, P]``.
     """
     M, n = point_args[0].shape[:2]
-    if DENSE and M * n * max(1, n_segments) * floats_per_pair * 8 <= budget:
-        # the whole interaction block fits the budget: one fused block over all points,
-        # ``vmap`` over instances, no loop and no checkpoint (issue 12)
-        return jax.vmap(fn)(tuple(point_args), tuple(inst_args))
     c = chunk_size(n, n_segments, budget, floats_per_pair)
     nchunk = -(-n // c)
     pad = nchunk * c - n

@@ -9,8 +9,9 @@ from .free_wake import FreeWakeComp
 from .group import UVLMGroup
 from .influence import InfluenceComp
 from .loads import LoadsComp
+from .multipoint import MultipointGroup
 from .wake_geometry import WakeGeometryComp
 from .wake_residual import WakeResidualComp
 
 __all__ = ["BoundMeshComp", "CirculationComp", "FreeWakeComp", "InfluenceComp", "LoadsComp",
-           "UVLMGroup", "sizes", "WakeGeometryComp", "WakeResidualComp"]
+           "MultipointGroup", "UVLMGroup", "sizes", "WakeGeometryComp", "WakeResidualComp"]

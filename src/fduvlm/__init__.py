@@ -9,7 +9,6 @@ JAX arrays a user makes before the first solve.
 
 import os as _os
 import sys as _sys
-from importlib import import_module as _import_module
 
 if "jax" in _sys.modules:  # already imported: switch it now
     _sys.modules["jax"].config.update("jax_enable_x64", True)
@@ -45,17 +44,13 @@ def _version():
         return "unknown"
 
 
+from ._lazy import lazy_names as _lazy_names  # noqa: E402
+
+_getattr, __dir__ = _lazy_names(__name__, _NAMES, globals())
+
+
 def __getattr__(name):
     if name == "__version__":
         v = globals()["__version__"] = _version()
         return v
-    mod = _NAMES.get(name)
-    if mod is None:
-        raise AttributeError(f"module 'fduvlm' has no attribute {name!r}")
-    value = getattr(_import_module(f".{mod}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+    return _getattr(name)

@@ -1,7 +1,7 @@
 """Ready cases and the case-file reader (loaded on first use: listing the built-in cases
 imports no JAX)."""
 
-from importlib import import_module as _import_module
+from .._lazy import lazy_names as _lazy_names
 
 _NAMES = {
     "default_wake": "builders", "pitching_wing_case": "builders",
@@ -14,14 +14,4 @@ _NAMES = {
 __all__ = list(_NAMES)
 
 
-def __getattr__(name):
-    mod = _NAMES.get(name)
-    if mod is None:
-        raise AttributeError(f"module 'fduvlm.cases' has no attribute {name!r}")
-    value = getattr(_import_module(f".{mod}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy_names(__name__, _NAMES, globals())

@@ -26,9 +26,12 @@ from fduvlm.cases import plunging_wing_case, rotor_case
 
 
 def wing(N=3, nc=4, ns=16, steps=24, periods=4, core=1e-3):
+    """``steps=None``: the default step, the wake panel matched to the chordwise panel
+    (|v| dt = c/nc, at most T/(8N); theory 6.2), and the default wake length."""
     T = 2 * math.pi  # omega = 1 rad/s at U = 1 m/s, c = 1 m, k = 0.5
+    dt, rows = (None, None) if steps is None else (T / steps, steps * periods)
     return plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5, velocity=1.0,
-                              nc=nc, ns=ns, harmonics=N, dt=T / steps, rows=steps * periods,
+                              nc=nc, ns=ns, harmonics=N, dt=dt, rows=rows,
                               spacing_span="cosine").replace(core=core)
 
 
@@ -65,9 +68,15 @@ def main(argv=None):
     def w(**kw):
         return wing(**{**small, **kw})
 
+    def w_matched(**kw):  # the chordwise panel and the step refined together (the default)
+        return wing(**{**small, **kw, "steps": None})
+
     studies = [
         ("wing", "N", w, "N", (1, 2) if q else (1, 2, 3, 4, 6), wing_out),
-        ("wing", "chordwise panels", w, "nc", (1, 2) if q else (1, 2, 4, 8), wing_out),
+        ("wing", "chordwise panels, dt = c/(nc |v|)", w_matched, "nc",
+         (1, 2) if q else (1, 2, 4, 8), wing_out),
+        ("wing", "chordwise panels at dt = T/24", w, "nc", (2, 4) if q else (1, 2, 4, 8),
+         wing_out),
         ("wing", "spanwise panels", w, "ns", (4, 6) if q else (4, 8, 16, 32), wing_out),
         ("wing", "steps per period", w, "steps", (12, 16) if q else (12, 24, 48, 96), wing_out),
         ("wing", "wake periods", w, "periods", (1, 2) if q else (1, 2, 4, 8), wing_out),
@@ -97,8 +106,8 @@ def main(argv=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 3, figsize=(11, 8.5))
-    for ax, (body, label, rows) in zip(axes.ravel(), results, strict=True):
+    fig, axes = plt.subplots(2, 5, figsize=(17, 6.5))
+    for ax, (body, label, rows) in zip(axes.ravel(), results, strict=True):  # 10 studies
         name = next(iter(rows[0][1]))
         x = [r[0] for r in rows]
         y = [r[1][name] for r in rows]

@@ -24,35 +24,51 @@ def compiled_solver(case):
     return compiled(_SOLVE, (case,))
 
 
-def _geometry_at_zero(case):
-    """Panel nodes of every surface at t = 0 and their velocities (eq. 5.5)."""
+def _geometry_at_instances(case):
+    """Panel nodes of every surface and their velocities (eq. 5.5) at the M instances:
+    ``((X[M, nc+1, ns+1, 3], Xdot[M, ...]), ...)`` (a user motion is looked at where the
+    solve will look at it)."""
     from .core.kinematics import positions_and_velocities
 
-    return tuple(positions_and_velocities(lambda t, s=s: s.nodes_at(t, case.omega), 0.0)
-                 for s in case.surfaces)
+    times = harmonic.instance_times(case.harmonics, case.omega)
+    return tuple(jax.vmap(lambda t, s=s: positions_and_velocities(
+        lambda tt: s.nodes_at(tt, case.omega), t))(times) for s in case.surfaces)
 
 
-_GEOMETRY = jax.jit(_geometry_at_zero)
+_GEOMETRY = jax.jit(_geometry_at_instances)
 
 
 def check_case(case):
-    """Validate every input and the geometry at t = 0: finite nodes, no zero-area panel, the
-    trailing edge of a user mesh (the last chordwise row, where the wake is shed)
-    downstream of its leading edge in the flow it sees, no two surfaces on top of each other. One
-    compiled program for all surfaces (cached by case structure), not eager JAX."""
+    """Validate every input and the geometry the solve will use: at every instance, nodes of
+    the surface's shape, finite, with no zero-area panel (a user motion that collapses or
+    blows up the lattice mid-period is caught here, not as NaN after the solve); at t = 0,
+    the trailing edge of a user mesh (the last chordwise row, where the wake is shed)
+    downstream of its leading edge in the flow it sees, and no two surfaces on top of each
+    other. One compiled program for all surfaces and instances (cached by case structure),
+    not eager JAX."""
     case.validate()
     exe, _ = compiled(_GEOMETRY, (case,))
+    times = harmonic.instance_times(case.harmonics, float(case.omega), np)
     grids = []
     for k, (s, (X, Xdot)) in enumerate(zip(case.surfaces, exe(case), strict=True)):
         X, Xdot = np.asarray(X), np.asarray(Xdot)
         where = f"surfaces[{k}] ({s.name})"
-        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Xdot))):
-            raise FduvlmInputError(f"surfaces[{k}] geometry", "non-finite nodes",
-                                   "all geometry parameters must be finite")
-        check_panels(X, where)
+        want = (times.size, s.nc + 1, s.ns + 1, 3)
+        if X.shape != want:
+            raise FduvlmInputError(f"{where} motion", f"nodes of shape {X.shape[1:]}",
+                                   f"a motion must return the nodes' shape {want[1:]}")
+        for i in range(times.size):
+            if not (np.all(np.isfinite(X[i])) and np.all(np.isfinite(Xdot[i]))):
+                raise FduvlmInputError(
+                    f"{where} geometry", f"non-finite nodes or node velocities at instance "
+                    f"{i} (t = {times[i]:.6g} s)",
+                    "all geometry parameters must be finite, and a user motion finite and "
+                    "differentiable in t over the whole period")
+            check_panels(X[i], where if i == 0 else f"{where} at t = {times[i]:.6g} s")
         if isinstance(s.geometry, MeshGeometry):  # the builders' lattices are ordered
-            check_chord_order(X, np.asarray(case.flow.velocity, dtype=float) - Xdot, where)
-        grids.append(X)
+            check_chord_order(X[0], np.asarray(case.flow.velocity, dtype=float) - Xdot[0],
+                              where)
+        grids.append(X[0])
     check_overlap(grids, [f"surfaces[{k}] ({s.name})" for k, s in enumerate(case.surfaces)])
     return case
 

@@ -196,3 +196,21 @@ def test_coincident_surfaces_are_refused_and_a_biplane_is_not():
                                                r".*on top of each other"):
         check_case(_mesh_case(X, X.copy()))
     check_case(_mesh_case(X, X + np.array([0.0, 0.0, 0.5])))  # a biplane, gap c/2
+
+
+def test_user_motion_is_checked_at_every_instance():
+    import jax.numpy as jnp
+
+    def case(fn):
+        return wing_case(motion=f.UserMotion(fn), harmonics=1, dt=0.5, omega=1.0)
+
+    check_case(case(lambda X0, t, w: X0 + 0.1 * jnp.sin(w * t)))  # a fine motion
+    with pytest.raises(FduvlmInputError, match=r"non-finite nodes .* at instance 1 "
+                                               r"\(t = 2\.0944 s\)"):
+        check_case(case(lambda X0, t, w: X0 + jnp.where(t > 0, jnp.nan, 0.0)))
+    with pytest.raises(FduvlmInputError, match=r"motion = 'nodes of shape \(2, 5, 3\)'.*"
+                                               r"\(3, 5, 3\)"):
+        check_case(case(lambda X0, t, w: X0[:-1]))
+    flat = jnp.array([1.0, 0.0, 1.0])  # the span collapses at every instance after t = 0
+    with pytest.raises(FduvlmInputError, match=r"at t = 2\.0944 s panel \(0, 0\).*area"):
+        check_case(case(lambda X0, t, w: jnp.where(t > 0, X0 * flat, X0)))

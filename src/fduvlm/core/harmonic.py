@@ -16,10 +16,11 @@ def n_instances(N: int) -> int:
     return 2 * int(N) + 1
 
 
-def instance_times(N: int, omega):
-    """Time instances ``t_i = i T/M``, shape ``[M]`` (theory eq. 2.2)."""
+def instance_times(N: int, omega, xp=jnp):
+    """Time instances ``t_i = i T/M``, shape ``[M]`` (theory eq. 2.2); ``xp=numpy`` for
+    concrete values without JAX."""
     M = n_instances(N)
-    return jnp.arange(M) * (2.0 * jnp.pi / omega) / M
+    return xp.arange(M) * (2.0 * xp.pi / omega) / M
 
 
 def basis(t, N: int, omega, xp=jnp):

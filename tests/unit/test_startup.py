@@ -13,14 +13,19 @@ import pytest
 from tests.unit.test_cli import CASE
 
 
-def _run(code, env=None, timeout=600):
+def _process(argv, env=None, rc=0, timeout=600):
+    """Run ``python argv...`` without the suite's FDUVLM_CACHE_DIR; check its exit status."""
     e = dict(os.environ)
     e.pop("FDUVLM_CACHE_DIR", None)
     e.update(env or {})
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e,
+    r = subprocess.run([sys.executable, *argv], capture_output=True, text=True, env=e,
                        timeout=timeout)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == rc, r.stderr
     return r
+
+
+def _run(code, env=None):
+    return _process(["-c", code], env)
 
 
 def test_help_and_listing_import_no_jax():
@@ -97,21 +102,15 @@ def test_cli_cache_flags(tmp_path):
     p = tmp_path / "case.toml"
     p.write_text(CASE)
     d = tmp_path / "cli-cache"
-    cmd = [sys.executable, "-m", "fduvlm.cli", "run", str(p), "-o", str(tmp_path / "o"),
-           "-q", "--no-plots", "--no-vtk"]
-    env = {k: v for k, v in os.environ.items() if k != "FDUVLM_CACHE_DIR"}
-    env["XDG_CACHE_HOME"] = str(tmp_path / "xdg")
-    r = subprocess.run(cmd + ["--cache-dir", str(d)], env=env, capture_output=True, text=True,
-                       timeout=600)
-    assert r.returncode == 0, r.stderr
+    cmd = ["-m", "fduvlm.cli", "run", str(p), "-o", str(tmp_path / "o"), "-q", "--no-plots",
+           "--no-vtk"]
+    env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    _process(cmd + ["--cache-dir", str(d)], env)
     assert any(n.name.startswith("jit_solve_case") for n in d.iterdir())
-    r = subprocess.run(cmd + ["--no-cache"], env=env, capture_output=True, text=True,
-                       timeout=600)
-    assert r.returncode == 0, r.stderr
+    _process(cmd + ["--no-cache"], env)
     assert not (tmp_path / "xdg").exists()  # neither the default directory
-    r = subprocess.run(cmd + ["--no-cache", "--cache-dir", str(d)], env=env,
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 2 and "not allowed with" in r.stderr
+    r = _process(cmd + ["--no-cache", "--cache-dir", str(d)], env, rc=2)
+    assert "not allowed with" in r.stderr
 
 
 def test_fourier_evaluation_of_numpy_input_matches_jax():

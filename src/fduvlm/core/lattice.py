@@ -76,7 +76,7 @@ def check_chord_order(X, v_rel, name="surface"):
     v = v_rel[-1]
     speed = np.linalg.norm(v, axis=-1)
     seen = speed > 1e-9 * max(float(speed.max()), 1e-300)
-    if not seen.any() or float(speed.max()) == 0.0:
+    if not seen.any():
         return
     cos = np.sum(chord * v, -1)[seen] / (np.linalg.norm(chord, axis=-1)[seen] * speed[seen])
     if np.all(cos < 0.0):
@@ -103,7 +103,7 @@ def check_overlap(grids, names):
     for a in range(len(grids)):
         for b in range(a + 1, len(grids)):
             tol = 1e-6 * min(size[a], size[b])
-            d, i = trees[b].query(cen[a], k=1)
+            d, _ = trees[b].query(cen[a], k=1)
             j = int(np.argmin(d))
             if d[j] <= tol:
                 raise FduvlmInputError(

@@ -59,14 +59,11 @@ class MultipointGroup(om.Group):
                 raise FduvlmInputError("points", name, "point names must be identifiers")
         shared = tuple(self.options["shared"])
         local = dict(self.options["local"] or {})
-        unknown = set(local) - set(pts)
-        if unknown:
-            raise FduvlmInputError("local", sorted(unknown),
-                                   f"names must be points: {', '.join(pts)}")
         weights = dict(self.options["weights"] or {})
-        if set(weights) - set(pts):
-            raise FduvlmInputError("weights", sorted(set(weights) - set(pts)),
-                                   f"names must be points: {', '.join(pts)}")
+        for option, given in (("local", local), ("weights", weights)):
+            if set(given) - set(pts):
+                raise FduvlmInputError(option, sorted(set(given) - set(pts)),
+                                       f"names must be points: {', '.join(pts)}")
         w = np.array([float(weights.get(n, 1.0)) for n in pts])
         if not (np.all(np.isfinite(w)) and np.all(w >= 0) and w.sum() > 0):
             raise FduvlmInputError("weights", weights, "must be >= 0 and not all zero")
@@ -82,10 +79,10 @@ class MultipointGroup(om.Group):
                                     units=p.units)
         combine = tuple(self.options["combine"])
         if combine:
-            self._weights = w / w.sum()
+            w = w / w.sum()
             self.add_subsystem("combine", om.ExecComp(
                 [f"{q}_weighted = " + " + ".join(f"{float(wk)!r} * {q}_{n}" for wk, n in
-                                                  zip(self._weights, pts, strict=True))
+                                                  zip(w, pts, strict=True))
                  for q in combine]), promotes_outputs=[f"{q}_weighted" for q in combine])
             for q in combine:
                 for n in pts:

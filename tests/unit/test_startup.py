@@ -81,7 +81,11 @@ def test_second_process_loads_the_compiled_solve_from_the_cache(tmp_path):
     second = json.loads(_run(_SOLVE, {"FDUVLM_CACHE_DIR": str(d)}).stdout.splitlines()[-1])
     assert second["hits"] >= 1 and first["hits"] == 0
     assert second["CL"] == first["CL"]
-    assert sorted(p.name for p in d.iterdir()) == files  # nothing compiled anew
+    # fduvlm's programs are not compiled anew. (Eager one-op programs such as jit_add may be
+    # written by either process when a loaded machine takes >= 0.2 s to compile them.)
+    ours = ("jit_solve_case", "jit__geometry_at_instances")
+    assert [n for n in sorted(p.name for p in d.iterdir()) if n.startswith(ours)] == \
+        [n for n in files if n.startswith(ours)]
 
 
 def test_cache_off_unwritable_and_default_directory(tmp_path):

@@ -12,12 +12,14 @@ For wake lengths of 2, 4 and 8 revolutions:
 * the same with N = 2 (M = 5) at the same dt: in axial flight every wake node moves on a
   circle at the rotor's frequency and the circulation is steady, so the trigonometric shift
   (14.1) is exact at any N >= 1 and the answer is the march's with 5 instances instead of 17;
+* the same with N = 0 (M = 1, eq. 14.10): steady in the rotating frame, one instance whose
+  time shifts are rotations -- the same root again, with one instance;
 * free march from rest: the per-period mean CT (its raw loads; the blades' flow is steady in
   the rotating frame at the periodic state, so dG/dt = 0 and the loads equal the spectral ones),
   the first period after which CT stays within 1e-4 of the periodic solve's, and the time to
   reach it (per-period time x periods, compile apart), with the number of marching steps.
 
-Gradient (``--gradient``): mean CT of the 4-revolution case at N = 2 differentiated with
+Gradient (``--gradient``): mean CT of the 4-revolution case at N = 2 and N = 0 differentiated with
 respect to every float leaf of the case at once (reverse mode, implicit function theorem,
 eq. 14.6), repeated-call times against the repeated free-wake solve.
 
@@ -84,7 +86,7 @@ def main(revs_list):
         pres = f.solve(case).mean["CT"]
         runs = []
         plan = [("anderson", 1e-10, M), ("anderson", 1e-6, M), ("anderson", 1e-10, 5),
-                ("anderson", 1e-6, 5)]
+                ("anderson", 1e-6, 5), ("anderson", 1e-10, 1), ("anderson", 1e-6, 1)]
         if revs == min(revs_list):  # Newton-Krylov costs 5-10x Anderson here: shortest only
             plan.append(("newton", 1e-10, M))
         for method, tol, m in plan:
@@ -108,10 +110,10 @@ def main(revs_list):
         jax.clear_caches()
 
 
-def gradient_cost(revs=4, repeats=3):
+def gradient_cost(revs=4, repeats=3, harmonics=2):
     from fduvlm.core.freewake import solve_case_free
 
-    case = case_for(revs, 2)
+    case = case_for(revs, harmonics)
     leaves = [x for x in jax.tree_util.tree_leaves(case)
               if np.issubdtype(np.asarray(x).dtype, np.floating)]
     n = sum(np.size(x) for x in leaves)
@@ -136,12 +138,13 @@ def gradient_cost(revs=4, repeats=3):
         else:
             t_grad = best
     print(f"  gradient / solve = {t_grad / t_solve:.2f} for {n} float inputs at once "
-          f"({revs} revolutions, N = 2)")
+          f"({revs} revolutions, N = {harmonics})")
 
 
 if __name__ == "__main__":
     args = [a for a in sys.argv[1:] if a != "--gradient"]
     if "--gradient" in sys.argv:
-        gradient_cost()
+        for n in (2, 0):
+            gradient_cost(harmonics=n)
     else:
         main([int(a) for a in args] or [2, 4, 8])

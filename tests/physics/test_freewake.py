@@ -57,12 +57,12 @@ def _assert_equals_free_march(case, coeff, method):
     # and the free wake is not the prescribed one: the check above has something to check
     pres = f.solve(case)
     assert abs(pres.mean[coeff] - m_march) > 1e-4 * abs(m_march)
-    return free
+    return free, march
 
 
 @pytest.mark.slow
 def test_periodic_free_wake_equals_free_march_plunging_wing():
-    free = _assert_equals_free_march(_wing(), "CL", "newton")
+    free, _ = _assert_equals_free_march(_wing(), "CL", "newton")
     hist = np.asarray(free.extra["wake"]["residual_history"])
     print("Newton relative residuals (plunging wing):", hist)
     # quadratic near the root: once below 1e-2, each step at most ~ the square of the last
@@ -73,12 +73,21 @@ def test_periodic_free_wake_equals_free_march_plunging_wing():
 
 @pytest.mark.slow
 def test_periodic_free_wake_equals_free_march_climbing_rotor():
-    free = _assert_equals_free_march(_rotor(), "CT", "anderson")
+    free, march = _assert_equals_free_march(_rotor(), "CT", "anderson")
     print("Anderson relative residuals (rotor):", free.extra["wake"]["residual_history"])
     # the wake of a 2-blade rotor in climb contracts: tip trailer inside the tip after
     # one revolution, as in the march
     tip = free.wake_nodes[0][0, M, -1]
     assert np.hypot(tip[0], tip[1]) < 0.99
+    # N = 0: steady in the rotating frame, one instance, time shifts by rotation (eq. 14.10):
+    # the same root at t = 0 (before, N = 0 convected the rows without turning them)
+    zero = solve_free(_rotor().replace(harmonics=0))
+    assert zero.extra["wake"]["converged"] and zero.gamma_te.shape[0] == 1
+    for a, b in zip(zero.wake_nodes, march.wake_nodes, strict=True):
+        assert np.abs(a[0] - b[0]).max() <= 1e-8 * np.abs(b).max()
+    assert np.abs(zero.gamma_te[0] - march.gamma_te[0]).max() <= 1e-8 * np.abs(
+        march.gamma_te).max()
+    assert abs(zero.mean["CT"] - march.mean["CT"]) <= 1e-8 * march.mean["CT"]
 
 
 @pytest.mark.slow
@@ -133,8 +142,9 @@ def _fd_check(fun, p, h):
 
 @pytest.mark.slow
 def test_free_wake_gradients_match_central_differences():
-    # rotor: mean CT w.r.t. blade pitch (geometry leaf) and climb speed (flow leaf)
-    rotor = _rotor()
+    # rotor: mean CT w.r.t. blade pitch (geometry leaf) and climb speed (flow leaf), at
+    # N = 0 (the rotating-frame shifts of eq. 14.10, traced; N >= 1 is the wing's below)
+    rotor = _rotor().replace(harmonics=0)
 
     def ct(p):
         surfs = tuple(dataclasses.replace(s, geometry=dataclasses.replace(s.geometry, pitch=p[0]))

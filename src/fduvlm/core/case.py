@@ -340,7 +340,8 @@ class Case:
             if float(self.dt) * self.wake_rows > 1e3 * T:
                 raise FduvlmInputError("wake.dt", self.dt, "the wake spans more than 1000 "
                                        "periods: a unit slip in dt or omega?")
-        if self.harmonics == 0 and self.moving and not self.steady_in_rotor_frame():
+        if self.harmonics == 0 and self.moving and not self.steady_in_rotor_frame(
+                traced_ok=True):
             raise FduvlmInputError(
                 "solver.harmonics", 0,
                 "a moving surface needs harmonics >= 1 (N = 0 solves one instant, not the "
@@ -357,25 +358,30 @@ class Case:
                                        "a case with no motion needs a non-zero freestream")
         return self
 
-    def steady_in_rotor_frame(self):
+    def steady_in_rotor_frame(self, traced_ok=False):
         """True for a rotor whose every surface turns (only) about the rotor axis through
-        the hub in a freestream along that axis: its loads are steady, and N = 0 is exact."""
+        the hub in a freestream along that axis: its loads are steady, and N = 0 is exact.
+        Values being traced (under ``jax.grad``/``jit``) cannot be checked: they count as
+        satisfying the condition with ``traced_ok`` (the structure -- every motion a
+        rotation -- is still checked; the values were checked where the case entered)."""
         if self.rotor is None:
             return False
         from .kinematics import Rotation
 
+        if any(not isinstance(s.motion, Rotation) for s in self.surfaces):
+            return False
+        leaves = [self.rotor.axis, self.rotor.hub, self.flow.velocity]
+        leaves += [x for s in self.surfaces for x in (s.motion.axis, s.motion.hub)]
+        if any(_is_traced(x) for x in jax.tree_util.tree_leaves(leaves)):
+            return traced_ok
         e = np.asarray(self.rotor.axis, dtype=float)
         e = e / np.linalg.norm(e)
         for s in self.surfaces:
             m = s.motion
-            if not isinstance(m, Rotation) or _is_traced(m.axis) or _is_traced(m.hub):
-                return False
             a = np.asarray(m.axis, dtype=float)
             a = a / np.linalg.norm(a)
             d = np.asarray(m.hub, float) - np.asarray(self.rotor.hub, float)
             if abs(a @ e) < 1 - 1e-12 or np.linalg.norm(d - (d @ e) * e) > 1e-12:
                 return False
-        if _is_traced(self.flow.velocity):
-            return False
         v = np.asarray(self.flow.velocity, dtype=float)
         return bool(np.linalg.norm(v - (v @ e) * e) <= 1e-12 * max(1.0, np.linalg.norm(v)))

@@ -28,7 +28,9 @@ import jax.numpy as jnp
 from jax.scipy.sparse.linalg import gmres
 
 from . import harmonic
+from ..errors import FduvlmInputError
 from .aic import case_topology, join_grids, lattice_velocity, wake_grids
+from .geometry import rotate
 from .inflow import momentum_wake, rotor_axes
 from .solve import harmonic_solve
 from .uvlm import assemble, shed_circulation, solve_case
@@ -118,13 +120,54 @@ def momentum_start(case, iterations=4, far_rows=0):
     return jax.lax.stop_gradient(unknowns(case, X))
 
 
-def shift_matrices(case):
-    """``S[i, m]``: interpolation weights of ``x(t_i + dt)`` from the instances (eq. 2.5), and
-    its inverse, the weights of ``x(t_i - dt)`` (eq. 14.2: a rotation of every harmonic)."""
-    times = harmonic.instance_times(case.harmonics, case.omega)
-    S = harmonic.interpolation_weights(times + case.dt, case.harmonics, case.omega)
-    Sinv = harmonic.interpolation_weights(times - case.dt, case.harmonics, case.omega)
-    return S, Sinv
+class Shift:
+    """Time shifts of one surface's wake rows: ``x(t_i + j dt)`` from ``x[M, ...]`` at the
+    instances. For N >= 1 the trigonometric interpolant (eq. 2.5; at M = T/dt and j = 1 the
+    cyclic shift); for N = 0 -- allowed only on a rotor steady in its rotating frame, where
+    the one instance t = 0 stands for all -- the rigid rotation by ``Omega j dt`` about the
+    surface's axis through its hub (eq. 14.10), which is what the interpolant of the
+    rotating wake is at N >= 1 in axial flow. ``points`` shifts positions; ``vectors`` (and its
+    transpose ``vectors_t``) the displacements the solvers work with."""
+
+    def __init__(self, case, surface):
+        from .kinematics import Rotation
+
+        self.times = harmonic.instance_times(case.harmonics, case.omega)
+        self.N, self.omega, self.dt = case.harmonics, case.omega, case.dt
+        self.rotation = None
+        if case.harmonics == 0:
+            if not isinstance(surface.motion, Rotation):
+                raise FduvlmInputError(
+                    "solver.harmonics", 0,
+                    "the free wake at N = 0 needs every surface to turn about the rotor axis "
+                    "only (steady in the rotating frame); use harmonics >= 1")
+            self.rotation = surface.motion
+
+    def _weights(self, j):
+        return harmonic.interpolation_weights(self.times + j * self.dt, self.N, self.omega)
+
+    def points(self, x, j):
+        """Positions ``x[M, ..., 3]`` at ``t_i + j dt`` (``j`` a scalar, may be traced)."""
+        if self.rotation is None:
+            return jnp.einsum("im,m...->i...", self._weights(j), x)
+        return self.rotation.apply(x, j * self.dt, self.omega)
+
+    def vectors(self, v, j):
+        """Displacements ``v[M, ..., 3]`` shifted to ``t_i + j dt`` (the linear part)."""
+        if self.rotation is None:
+            return self.points(v, j)
+        return rotate(v, jnp.asarray(self.rotation.axis, dtype=float), self.omega * j * self.dt)
+
+    def vectors_t(self, v, j):
+        """The transpose of :meth:`vectors`."""
+        if self.rotation is None:
+            return jnp.einsum("mi,m...->i...", self._weights(j), v)
+        return self.vectors(v, -j)
+
+
+def shifts(case):
+    """One :class:`Shift` per surface."""
+    return [Shift(case, s) for s in case.surfaces]
 
 
 # --- residual (eq. 14.1) -------------------------------------------------------------------
@@ -143,17 +186,14 @@ def extended_nodes(case, X, far_rows):
     velocity of row nw - 1), ``X_i[nw + j] = X(t_i - j dt)[nw] + j dt u``."""
     if far_rows == 0:
         return X
-    times = harmonic.instance_times(case.harmonics, case.omega)
     dt = case.dt
     j = jnp.arange(1, far_rows + 1)
-    Wj = harmonic.interpolation_weights(times[:, None] - j[None, :] * dt, case.harmonics,
-                                        case.omega)  # [M, nf, M]
-    _, Sinv = shift_matrices(case)
     parts = []
-    for Xs in wake_grids(case_topology(case), X):
+    for Xs, sh in zip(wake_grids(case_topology(case), X), shifts(case), strict=True):
         last = Xs[:, -1]
-        u = jnp.mean(last - jnp.einsum("im,msk->isk", Sinv, Xs[:, -2]), axis=(0, 1)) / dt
-        far = jnp.einsum("ijm,msk->ijsk", Wj, last) + (j * dt)[None, :, None, None] * u
+        u = jnp.mean(last - sh.points(Xs[:, -2], -1), axis=(0, 1)) / dt
+        hist = jax.vmap(lambda jj, sh=sh, last=last: sh.points(last, -jj), out_axes=1)(j)
+        far = hist + (j * dt)[None, :, None, None] * u
         parts.append(jnp.concatenate([Xs, far], axis=1))
     return join_grids(parts)
 
@@ -181,10 +221,11 @@ def state(case, Y, far_rows=0):
 def residual(case, Y, far_rows=0):
     """Periodic convection residual ``R[M, Nu, 3]`` (eq. 14.1), in metres."""
     s = state(case, Y, far_rows)
-    S, _ = shift_matrices(case)
+    top = case_topology(case)
     Z = s["X"] + case.dt * s["V"]  # where each node is one step later
-    Zs = [g[:, :-1] for g in wake_grids(case_topology(case), Z)]
-    return jnp.einsum("im,mnk->ink", S, Y) - join_grids(Zs)
+    Zs = [g[:, :-1] for g in wake_grids(top, Z)]
+    SY = [sh.points(y, 1) for sh, y in zip(shifts(case), _split(top, Y), strict=True)]
+    return join_grids(SY) - join_grids(Zs)
 
 
 def residual_scale(case, Y):
@@ -201,8 +242,8 @@ def residual_scale(case, Y):
 # --- the convection operator and its inverse (eq. 14.2) -----------------------------------
 
 
-def _rows_apply(top, Y, fn):
-    return join_grids([fn(p) for p in _split(top, Y)])
+def _rows_apply(case, top, Y, fn):
+    return join_grids([fn(p, sh) for p, sh in zip(_split(top, Y), shifts(case), strict=True)])
 
 
 def precondition(case):
@@ -211,24 +252,24 @@ def precondition(case):
     the row sweep ``d[k] = S^-1 (r[k] + d[k-1])`` (the classic relaxation), its transpose's
     the backward sweep ``l[k] = S^-T (r[k] + l[k+1])``."""
     top = case_topology(case)
-    _, Sinv = shift_matrices(case)
 
-    def fwd_one(r):  # r [M, nw, ns+1, 3]
+    def fwd_one(r, sh):  # r [M, nw, ns+1, 3]
         def body(d_prev, rk):
-            d = jnp.einsum("im,m...->i...", Sinv, rk + d_prev)
+            d = sh.vectors(rk + d_prev, -1)
             return d, d
         _, d = jax.lax.scan(body, jnp.zeros_like(r[:, 0]), jnp.moveaxis(r, 1, 0))
         return jnp.moveaxis(d, 0, 1)
 
-    def bwd_one(r):
+    def bwd_one(r, sh):
         def body(l_next, rk):
-            lk = jnp.einsum("mi,m...->i...", Sinv, rk + l_next)
+            lk = sh.vectors_t(rk + l_next, -1)
             return lk, lk
         _, lam = jax.lax.scan(body, jnp.zeros_like(r[:, 0]), jnp.moveaxis(r, 1, 0),
                               reverse=True)
         return jnp.moveaxis(lam, 0, 1)
 
-    return (lambda r: _rows_apply(top, r, fwd_one)), (lambda r: _rows_apply(top, r, bwd_one))
+    return ((lambda r: _rows_apply(case, top, r, fwd_one)),
+            (lambda r: _rows_apply(case, top, r, bwd_one)))
 
 
 # --- solvers (eq. 14.3-14.5) ---------------------------------------------------------------

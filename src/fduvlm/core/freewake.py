@@ -27,8 +27,8 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.sparse.linalg import gmres
 
-from . import harmonic
 from ..errors import FduvlmInputError
+from . import harmonic
 from .aic import case_topology, join_grids, lattice_velocity, wake_grids
 from .geometry import rotate
 from .inflow import momentum_wake, rotor_axes

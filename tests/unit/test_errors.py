@@ -134,6 +134,12 @@ TOML_CASES = [
     ("wake.regularization.Dz", dict(wake={"model": "force-free",
                                           "regularization": {"Dz": -1.0}})),
     ("wake.max_iterations", dict(wake={"model": "force-free", "max_iterations": 0})),
+    # issue 16: a degree the control points cannot carry was clamped, a family named twice kept
+    ("wake.degree = 8: must be at most control_points - 1 = 7",
+     dict(wake={"model": "force-free", "control_points": 8, "degree": 8})),
+    ("wake.degree = 0", dict(wake={"model": "force-free", "degree": 0})),
+    ("lists Dz more than once", dict(wake={"model": "force-free",
+                                           "families": ["Dz", "cz", "Dz"]})),
 ]
 
 

@@ -106,10 +106,20 @@ class WakeShape:
         ncp = check_int("wake.control_points", ncp, 2)
         ncp_span = check_int("wake.control_points_span", ncp_span, 1)
         harmonics = check_int("wake.harmonics", harmonics, 0)
+        degree = check_int("wake.degree", degree, 1)
+        if degree > ncp - 1:
+            raise FduvlmInputError("wake.degree", degree,
+                                   f"must be at most control_points - 1 = {ncp - 1} (a B-spline "
+                                   f"of {ncp} control points has degree <= {ncp - 1}); lower "
+                                   "the degree or add control points")
         names = family_names(frame, harmonics)
         free = tuple(default_free(frame, harmonics) if free is None else free)
         for n in free:
             check_choice("wake.families", n, names)
+        twice = sorted({n for n in free if free.count(n) > 1})
+        if twice:
+            raise FduvlmInputError("wake.families", list(free),
+                                   f"lists {', '.join(twice)} more than once; name each family once")
         check_vector3("wake.origin", origin)
         check_vector3("wake.axis", axis, nonzero=True)
         ctrl = {n: jnp.full((ncp, ncp_span), reference_value(n)) for n in names}

@@ -99,13 +99,17 @@ class WakeShape:
     harmonics: int = 0
 
     @classmethod
-    def prescribed(cls, frame="cartesian", free=None, ncp=8, ncp_span=1, degree=3,
+    def prescribed(cls, frame="cartesian", free=None, ncp=8, ncp_span=1, degree=None,
                    cluster=1.0, origin=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), harmonics=0):
-        """D = 1, c = 0 (and every harmonic part 0): the prescribed wake, as a start."""
+        """D = 1, c = 0 (and every harmonic part 0): the prescribed wake, as a start.
+        ``degree`` of the B-splines in wake age: default cubic, or ``ncp - 1`` if fewer than
+        four control points; a degree given must lie in 1..ncp - 1."""
         check_choice("wake.frame", frame, FAMILIES)
         ncp = check_int("wake.control_points", ncp, 2)
         ncp_span = check_int("wake.control_points_span", ncp_span, 1)
         harmonics = check_int("wake.harmonics", harmonics, 0)
+        if degree is None:
+            degree = min(3, ncp - 1)
         degree = check_int("wake.degree", degree, 1)
         if degree > ncp - 1:
             raise FduvlmInputError("wake.degree", degree,

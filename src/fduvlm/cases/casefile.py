@@ -394,7 +394,8 @@ def _force_free(w, rotor_ref, surfaces, unsteady):
     check_choice("wake.optimizer", optimizer, METHODS)
     shape = WakeShape.prescribed(
         frame, tuple(fams), _int(w, "control_points", "wake", 8, 2),
-        _int(w, "control_points_span", "wake", 4, 1), (_int(w, "degree", "wake", 3, 1) if "degree" in w else None),
+        _int(w, "control_points_span", "wake", 4, 1),
+        _int(w, "degree", "wake", 3, 1) if "degree" in w else None,
         clustering, origin, axis, harmonics)
     return {"wake_shape": shape,
             "regularization": reg if reg == "auto" else {k: float(v) for k, v in reg.items()},

@@ -123,7 +123,8 @@ class WakeShape:
         twice = sorted({n for n in free if free.count(n) > 1})
         if twice:
             raise FduvlmInputError("wake.families", list(free),
-                                   f"lists {', '.join(twice)} more than once; name each family once")
+                                   f"lists {', '.join(twice)} more than once; name each family "
+                                   "once")
         check_vector3("wake.origin", origin)
         check_vector3("wake.axis", axis, nonzero=True)
         ctrl = {n: jnp.full((ncp, ncp_span), reference_value(n)) for n in names}

@@ -239,3 +239,21 @@ def test_difference_from_the_free_march_falls_spectrally_with_harmonics():
         assert err[b]["gamma"] < 0.1 * err[a]["gamma"], err
     assert err[3]["cl1"] < 0.1 * err[1]["cl1"] and err[5]["cl1"] < 1e-7, err
     assert err[10]["gamma"] < 1e-10 and err[10]["cl1"] < 1e-10, err
+
+
+@pytest.mark.slow
+def test_hover_that_does_not_converge_says_so():
+    """Hover (theory sec. 14, end): the periodic root is not reached; the solve must say so --
+    a warning, converged = false, the best iterate's finite residual -- and return finite loads."""
+    case = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(8), omega=20.0,
+                      advance_ratio=0.0, nc=1, ns=4, harmonics=0, rows=18,
+                      dt=2 * math.pi / 20 / M)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the figure-of-merit flag
+        with pytest.warns(UserWarning, match="did not converge"):
+            r = solve_free(case, maxiter=40, far_rows=M)
+    w = r.extra["wake"]
+    assert not w["converged"] and w["iterations"] == 40
+    assert np.all(np.isfinite(w["residual_history"])) and w["residual"] > w["tolerance"]
+    assert w["residual"] == min(w["residual_history"])
+    assert np.isfinite(r.mean["CT"]) and r.mean["CT"] > 0

@@ -130,20 +130,17 @@ class Shift:
     transpose ``vectors_t``) the displacements the solvers work with."""
 
     def __init__(self, case, surface):
-        from .kinematics import Rotation
-
         self.times = harmonic.instance_times(case.harmonics, case.omega)
         self.N, self.omega, self.dt = case.harmonics, case.omega, case.dt
-        self.rotation = None
-        if case.harmonics == 0:
-            if not isinstance(surface.motion, Rotation):
-                raise FduvlmInputError(
-                    "solver.harmonics", 0,
-                    "the free wake at N = 0 needs every surface to turn about the rotor axis "
-                    "only (steady in the rotating frame); use harmonics >= 1")
-            self.rotation = surface.motion
+        self.rotation = surface.motion if case.harmonics == 0 else None
+        # one step either way, built once: the row sweeps apply them inside their scans
+        self._steps = {} if self.rotation is not None else {
+            j: harmonic.interpolation_weights(self.times + j * self.dt, self.N, self.omega)
+            for j in (1, -1)}
 
     def _weights(self, j):
+        if isinstance(j, int) and j in self._steps:
+            return self._steps[j]
         return harmonic.interpolation_weights(self.times + j * self.dt, self.N, self.omega)
 
     def points(self, x, j):
@@ -166,7 +163,14 @@ class Shift:
 
 
 def shifts(case):
-    """One :class:`Shift` per surface."""
+    """One :class:`Shift` per surface. N = 0 only where the case is steady in its rotating
+    frame (the rule of :meth:`Case.validate`, checked here too: the core may be called with a
+    case that was never validated)."""
+    if case.harmonics == 0 and not case.steady_in_rotor_frame(traced_ok=True):
+        raise FduvlmInputError(
+            "solver.harmonics", 0,
+            "the free wake at N = 0 needs every surface to turn about the rotor axis only "
+            "(steady in the rotating frame); use harmonics >= 1")
     return [Shift(case, s) for s in case.surfaces]
 
 
@@ -242,8 +246,8 @@ def residual_scale(case, Y):
 # --- the convection operator and its inverse (eq. 14.2) -----------------------------------
 
 
-def _rows_apply(case, top, Y, fn):
-    return join_grids([fn(p, sh) for p, sh in zip(_split(top, Y), shifts(case), strict=True)])
+def _rows_apply(top, shs, Y, fn):
+    return join_grids([fn(p, sh) for p, sh in zip(_split(top, Y), shs, strict=True)])
 
 
 def precondition(case):
@@ -252,6 +256,7 @@ def precondition(case):
     the row sweep ``d[k] = S^-1 (r[k] + d[k-1])`` (the classic relaxation), its transpose's
     the backward sweep ``l[k] = S^-T (r[k] + l[k+1])``."""
     top = case_topology(case)
+    shs = shifts(case)
 
     def fwd_one(r, sh):  # r [M, nw, ns+1, 3]
         def body(d_prev, rk):
@@ -268,8 +273,8 @@ def precondition(case):
                               reverse=True)
         return jnp.moveaxis(lam, 0, 1)
 
-    return ((lambda r: _rows_apply(case, top, r, fwd_one)),
-            (lambda r: _rows_apply(case, top, r, bwd_one)))
+    return ((lambda r: _rows_apply(top, shs, r, fwd_one)),
+            (lambda r: _rows_apply(top, shs, r, bwd_one)))
 
 
 # --- solvers (eq. 14.3-14.5) ---------------------------------------------------------------

@@ -70,3 +70,41 @@ def test_multipoint_options_are_checked():
         prob.model.add_subsystem("mp", MultipointGroup(**kw))
         with pytest.raises(FduvlmInputError, match=match):
             prob.setup()
+
+
+def test_hover_point_takes_the_whole_solve_stage_with_its_inflow_wake():
+    """A hovering rotor's wake carries its own inflow (theory sec. 15), which the stages
+    cannot hold: UVLMGroup then uses one SolveComp, so a hover point sits beside a climb point
+    in one multipoint problem. Its CT equals the core's solve (the Landgrebe wake at its
+    thrust root) and its reverse totals equal jax.grad through that root."""
+    from fduvlm.openmdao import SolveComp, UVLMGroup
+
+    base = dict(nc=1, ns=3, blades=2, radius=1.0, chord=0.1, pitch=0.14, omega=20.0)
+    hover = rotor_case(advance_ratio=0.0, harmonics=0, rows=36, **base).replace(core=0.05)
+    climb = rotor_case(advance_ratio=0.25, harmonics=0, rows=24, **base).replace(core=0.05)
+    assert hover.wake_model == "landgrebe" and climb.wake_model == "freestream"
+    pts = {"hover": hover, "climb": climb}
+    prob = om.Problem(reports=False)
+    prob.model.add_subsystem("mp", MultipointGroup(points=pts, shared=SHARED,
+                                                   combine=("CP_mean",)), promotes=["*"])
+    prob.setup(mode="rev")
+    prob.run_model()
+    assert isinstance(prob.model.mp.points.hover.solve, SolveComp)
+    assert not hasattr(prob.model.mp.points.climb, "solve")  # the staged chain
+
+    def ct_hover(x):
+        return solve_case(P.apply(hover, SHARED, [x[0], x[1]])).mean["CT"]
+
+    x = jnp.array([0.14, 0.0])
+    ct = float(jax.jit(ct_hover)(x))
+    np.testing.assert_allclose(prob["points.hover.CT_mean"], ct, rtol=1e-12)
+    np.testing.assert_allclose(prob["points.hover.wake_thrust"], ct, rtol=1e-9)  # at its root
+    tot = prob.compute_totals(of=["points.hover.CT_mean"], wrt=["pitch", "twist"])
+    g = np.asarray(jax.jit(jax.grad(ct_hover))(x))
+    np.testing.assert_allclose([tot["points.hover.CT_mean", v][0, 0] for v in ("pitch", "twist")],
+                               g, rtol=1e-9)
+    assert g[0] > 0  # more pitch, more thrust
+    with pytest.raises(FduvlmInputError, match="staged"):
+        p2 = om.Problem(reports=False)
+        p2.model.add_subsystem("r", UVLMGroup(case=hover, staged=True))
+        p2.setup()

@@ -194,7 +194,8 @@ def lattice_velocity(case, top: Topology, points, bound_nodes, wake_nodes, G, Gw
     return induced_velocity(
         points, jnp.concatenate([ab, aw], ax), jnp.concatenate([bb, bw], ax),
         jnp.concatenate([top.bound.segment_strengths(G), top.wake.segment_strengths(Gw)], -1),
-        core_radius_sq(case), budget=case.memory_budget)
+        core_radius_sq(case), budget=case.memory_budget,
+        devices=case.devices)
 
 
 def influence(case, top: Topology, geo, wnodes, W):
@@ -205,14 +206,15 @@ def influence(case, top: Topology, geo, wnodes, W):
     ab, bb = segments(geo["nodes"], top.bound)
     aw, bw = segments(wnodes, top.wake)
     A = ring_normalwash(geo["colloc"], geo["normal"], ab, bb, rc2,
-                        top.bound.rings_from_segments, budget=case.memory_budget)
+                        top.bound.rings_from_segments, budget=case.memory_budget,
+                        devices=case.devices)
 
     def fold(r, W_i):  # [c, nw*nte] (row-interleaved) -> [c, M, nte]
         return jnp.einsum("pjt,jm->pmt", r.reshape(r.shape[0], nw, nte), W_i)
 
     C = ring_normalwash(geo["colloc"], geo["normal"], aw, bw, rc2,
                         top.wake.rings_from_segments, post=fold, post_args=(W,),
-                        budget=case.memory_budget)
+                        budget=case.memory_budget, devices=case.devices)
     return A, C
 
 

@@ -30,6 +30,8 @@ import math
 import jax
 import jax.numpy as jnp
 
+from .parallel import map_instances
+
 FOUR_PI_INV = 1.0 / (4.0 * math.pi)
 _TINY = 1e-30  # m^2 floor inside the square roots: keeps gradients finite at r = 0
 _TINY4 = 1e-60  # m^4 floor of the denominator (zero-length segment at its own point)
@@ -150,7 +152,7 @@ def chunk_size(n_points: int, n_segments: int, budget: int = DEFAULT_BUDGET,
 
 
 def map_points(fn, point_args, inst_args=(), budget: int = DEFAULT_BUDGET,
-               n_segments: int = 1, floats_per_pair: int = 24):
+               n_segments: int = 1, floats_per_pair: int = 24, devices=1):
     """Apply ``fn(chunk_args, inst_args_i)`` over chunks of points of every instance.
 
     ``point_args``: arrays ``[M, P, ...]`` sharing the instance and point axes;
@@ -159,8 +161,9 @@ def map_points(fn, point_args, inst_args=(), budget: int = DEFAULT_BUDGET,
     instances, and no ``vmap`` of the chunk loop (XLA:CPU runs that several times slower;
     so it does a single loop that indexes the instance data per chunk). Points are padded
     to whole chunks (repeating the first point) and the padding is cut from the result.
-    Each chunk is checkpointed, so reverse mode stores only chunk inputs. Returns a pytree
-    with leading axes ``[M, P]``.
+    The instance loop is sharded over ``devices`` (:func:`fduvlm.core.parallel.map_instances`;
+    1: one device, None: automatic). Each chunk is checkpointed, so reverse mode stores only
+    chunk inputs. Returns a pytree with leading axes ``[M, P]``.
     """
     M, n = point_args[0].shape[:2]
     c = chunk_size(n, n_segments, budget, floats_per_pair)
@@ -186,7 +189,7 @@ def map_points(fn, point_args, inst_args=(), budget: int = DEFAULT_BUDGET,
             lambda y: y[None],
             one_instance((tuple(x[0] for x in chunks), tuple(x[0] for x in inst_args))))
     else:
-        out = jax.lax.map(one_instance, (chunks, tuple(inst_args)))
+        out = map_instances(one_instance, (chunks, tuple(inst_args)), devices)
     return jax.tree_util.tree_map(
         lambda y: y.reshape((M, nchunk * c) + y.shape[3:])[:, :n], out)
 
@@ -199,7 +202,7 @@ def _batched(points, *seg):
     return False, points, seg
 
 
-def induced_velocity(points, a, b, gamma, rc2, budget: int = DEFAULT_BUDGET):
+def induced_velocity(points, a, b, gamma, rc2, budget: int = DEFAULT_BUDGET, devices=1):
     """Velocity at points of segments ``a -> b`` with strengths ``gamma`` (eq. 3.1).
 
     Shapes: ``points[P, 3], a, b [S, 3], gamma[S]`` or, for M instances at once,
@@ -215,7 +218,7 @@ def induced_velocity(points, a, b, gamma, rc2, budget: int = DEFAULT_BUDGET):
         f = f * g
         return jnp.stack([jnp.sum(f * cx, 1), jnp.sum(f * cy, 1), jnp.sum(f * cz, 1)], -1)
 
-    out = map_points(chunk, (points,), (table, gamma), budget, a.shape[1])
+    out = map_points(chunk, (points,), (table, gamma), budget, a.shape[1], devices=devices)
     return out[0] if single else out
 
 
@@ -230,7 +233,7 @@ def gather_rings(ring_seg, ring_sign):
 
 
 def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
-                    budget: int = DEFAULT_BUDGET):
+                    budget: int = DEFAULT_BUDGET, devices=1):
     """Normal velocity per unit ring circulation ``[(M,) P, R]`` (or ``post`` of it).
 
     Each unique segment is evaluated once; ``rings(w[c, S]) -> [c, R]`` assembles the ring
@@ -250,5 +253,6 @@ def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
         r = rings(w)  # [c, R]
         return r if post is None else post(r, *pargs)
 
-    out = map_points(chunk, (points, normals), (table,) + tuple(post_args), budget, a.shape[1])
+    out = map_points(chunk, (points, normals), (table,) + tuple(post_args), budget, a.shape[1],
+                     devices=devices)
     return out[0] if single else out

@@ -161,7 +161,7 @@ class RotorReference:
 
 
 @pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "inflow",
-              "wake_model", "far_rows", "far_step"))
+              "wake_model", "far_rows", "far_step", "devices"))
 @dataclass(frozen=True)
 class Case:
     """A periodic UVLM case.
@@ -178,7 +178,9 @@ class Case:
     rotor wake model (theory sec. 15): ``"auto"`` (the rule of eq. 15.7), ``"freestream"``
     (the prescribed wake of eq. 6.1), ``"landgrebe"`` or ``"momentum"``; ``wake_model`` is
     the model it resolved to. ``far_rows`` rows of far wake, ``far_step`` steps apart, follow
-    the ``wake_rows`` rows of an inflow model (None: 10 revolutions, eq. 15.6).
+    the ``wake_rows`` rows of an inflow model (None: 10 revolutions, eq. 15.6). ``devices``:
+    how many devices the instances are sharded over (theory sec. 16; None: all that help,
+    1: one device).
     """
 
     surfaces: tuple
@@ -197,6 +199,7 @@ class Case:
     wake_model: str | None = None
     far_rows: int | None = None
     far_step: int = 3
+    devices: int | None = None
 
     def __post_init__(self):
         if not (isinstance(self.surfaces, tuple) and self.surfaces
@@ -308,6 +311,9 @@ class Case:
             check_range("solver.core", self.core, 0.0, 0.5, lo_open=True)  # of the chord
         check_size(self.surfaces, self.harmonics, self.n_wake_rows)
         check_int("memory_budget", self.memory_budget, 2**20)
+        from .parallel import check_devices
+
+        check_devices(self.devices)
         from .inflow import MODELS
 
         check_choice("wake.inflow", self.inflow, MODELS)

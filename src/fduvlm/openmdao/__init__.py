@@ -10,8 +10,10 @@ from .group import UVLMGroup
 from .influence import InfluenceComp
 from .loads import LoadsComp
 from .multipoint import MultipointGroup
+from .solve import SolveComp
 from .wake_geometry import WakeGeometryComp
 from .wake_residual import WakeResidualComp
 
 __all__ = ["BoundMeshComp", "CirculationComp", "FreeWakeComp", "InfluenceComp", "LoadsComp",
-           "MultipointGroup", "UVLMGroup", "sizes", "WakeGeometryComp", "WakeResidualComp"]
+           "MultipointGroup", "SolveComp", "UVLMGroup", "sizes", "WakeGeometryComp",
+           "WakeResidualComp"]

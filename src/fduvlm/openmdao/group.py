@@ -12,6 +12,7 @@ from .circulation import CirculationComp
 from .free_wake import FreeWakeComp
 from .influence import InfluenceComp
 from .loads import LoadsComp
+from .solve import SolveComp
 from .wake_geometry import WakeGeometryComp
 from .wake_residual import WakeResidualComp
 
@@ -24,9 +25,13 @@ class UVLMGroup(om.Group):
     by every stage), ``force_free`` (add the wake residual stage; default: whenever the case
     has a wake shape), ``regularization`` and ``free_wake`` (the periodic free wake of theory
     sec. 14, :class:`FreeWakeComp`, in place of the wake geometry stage, with
-    ``free_wake_options``: solver, tolerance, max_iterations). Every variable is promoted by
-    its name; the linear solver is :class:`om.LinearRunOnce` (the chain is feed-forward and
-    the one implicit stage solves its own linear systems directly).
+    ``free_wake_options``: solver, tolerance, max_iterations) and ``staged``: None (default)
+    chains the stages where they can hold the case and otherwise -- a rotor whose wake
+    carries its own inflow (theory sec. 15) -- uses one :class:`SolveComp` with the same
+    load outputs; False always the one stage, True always the chain (refusing an inflow
+    model). Every variable is promoted by its name; the linear solver is
+    :class:`om.LinearRunOnce` (the chain is feed-forward and the one implicit stage solves
+    its own linear systems directly).
     """
 
     def initialize(self):
@@ -40,10 +45,13 @@ class UVLMGroup(om.Group):
         self.options.declare("free_wake", default=False, types=bool)
         self.options.declare("free_wake_options", default=None, types=(dict, type(None)),
                              recordable=False)
+        self.options.declare("staged", default=None, types=(bool, type(None)),
+                             desc="True: the staged chain; False: one whole-solve stage; "
+                                  "None: staged where the stages can hold the case")
 
     def setup(self):
-        """Add and connect the stages for the case (refusing combinations the group
-        cannot represent, such as a rotor inflow model) and set the linear solver."""
+        """Add and connect the stages for the case (or the one whole-solve stage, see the
+        class docstring) and set the linear solver."""
         case = self.options["case"]
         case.validate()
         if self.options["free_wake"]:
@@ -58,14 +66,24 @@ class UVLMGroup(om.Group):
         free = self.options["free_wake"]
         from ..errors import FduvlmInputError
 
-        if not free and not shaped(case) and (case.wake_model != "freestream"
-                                              or case.far_rows):
+        whole = not free and not shaped(case) and (case.wake_model != "freestream"
+                                                   or case.far_rows)
+        staged = self.options["staged"]
+        if staged and whole:
             raise FduvlmInputError(
-                "case.inflow", case.wake_model,
-                "the staged group builds the prescribed (freestream) wake; a rotor inflow "
-                "wake (theory sec. 15) needs its thrust iteration, which the stages do not "
-                "hold yet: give the case inflow = 'freestream' and far_rows = 0, a wake "
-                "shape (force-free), or free_wake = True")
+                "staged", True,
+                f"the stages build the prescribed (freestream) wake; this case's wake is the "
+                f"rotor inflow model {case.wake_model!r} (theory sec. 15), built for its own "
+                "thrust inside the solve: leave staged=None (one whole-solve stage), or give "
+                "the case inflow='freestream' and far_rows=0, a wake shape, or free_wake=True")
+        if staged is False and (free or shaped(case)):
+            raise FduvlmInputError("staged", False, "the free and force-free wakes are stages "
+                                   "of their own: leave staged=None")
+        if whole or staged is False:
+            self.add_subsystem("solve", SolveComp(matrix_free=True, **kw), promotes=["*"])
+            self._parameter_defaults(case, params)
+            self.linear_solver = om.LinearRunOnce()
+            return
         if free and shaped(case):
             raise FduvlmInputError("free_wake", True, "the periodic free wake replaces the "
                                    "case's wake shape: give a case with wake_shape = None")
@@ -79,9 +97,13 @@ class UVLMGroup(om.Group):
                            {"regularization": self.options["regularization"]}))
         for name, cls, extra in stages:
             self.add_subsystem(name, cls(matrix_free=True, **kw, **extra), promotes=["*"])
-        for p, v0 in zip(params, _params.check(case, params), strict=True):
-            self.set_input_defaults(p.name, val=np.asarray(v0).reshape(p.shape or (1,)),
-                                    units=p.units)
+        self._parameter_defaults(case, params)
         if shaped(case):
             self.set_input_defaults("wake_cp", val=np.asarray(case.wake_shape.free_vector()))
         self.linear_solver = om.LinearRunOnce()
+
+    def _parameter_defaults(self, case, params):
+        """The promoted design parameters start at the case's own values."""
+        for p, v0 in zip(params, _params.check(case, params), strict=True):
+            self.set_input_defaults(p.name, val=np.asarray(v0).reshape(p.shape or (1,)),
+                                    units=p.units)

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The MPI stack of fduvlm's multipoint and DOE runs (docs/parallel.md), into the active Python
+# environment, on Debian 12 / Ubuntu as root: Open MPI and PETSc from the distribution,
+# petsc4py built against that PETSc (PyPI ships petsc4py as source only), mpi4py from its
+# wheel (it loads the system's Open MPI at run time). Measured here: apt 37 s, petsc4py build
+# about 4 min on 2 cores (cached by pip afterwards), mpi4py seconds.
+set -euo pipefail
+PETSC_VERSION="${PETSC_VERSION:-3.18.5}"  # Debian 12's libpetsc-real-dev
+if ! dpkg -s libpetsc-real-dev >/dev/null 2>&1 || ! command -v mpiexec >/dev/null 2>&1; then
+  apt-get update -q >/dev/null
+  apt-get install -y --no-install-recommends libpetsc-real-dev openmpi-bin >/dev/null
+fi
+export PETSC_DIR="${PETSC_DIR:-/usr/lib/petsc}"
+CONSTRAINTS="$(mktemp)"
+trap 'rm -f "$CONSTRAINTS"' EXIT
+# petsc4py 3.18's build script predates setuptools 70's distutils (its rpath hook fails there)
+echo "setuptools<70" >"$CONSTRAINTS"
+NUMPY_INCLUDE="$(python -c 'import numpy; print(numpy.get_include())')"
+PIP_CONSTRAINT="$CONSTRAINTS" CFLAGS="-I$NUMPY_INCLUDE ${CFLAGS:-}" \
+  python -m pip install "petsc4py==$PETSC_VERSION" "mpi4py>=4"
+python -c "import petsc4py, mpi4py; petsc4py.init(); print('petsc4py', petsc4py.__version__, 'mpi4py', mpi4py.__version__)"

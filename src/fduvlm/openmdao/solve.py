@@ -1,0 +1,44 @@
+"""The whole solve as one OpenMDAO stage: for cases the staged chain cannot hold, such as a
+rotor whose wake carries its own inflow (theory sec. 15: the wake is built for the thrust it
+produces, a root found inside the core's solve)."""
+
+from __future__ import annotations
+
+import openmdao.api as om
+
+from ..core import harmonic
+from ..core.uvlm import solve_case
+from ._base import ExplicitStage
+from .loads import coefficient_names
+
+
+class SolveComp(ExplicitStage, om.JaxExplicitComponent):
+    """:func:`fduvlm.solve_case` of the case with the design parameters set.
+
+    Inputs: the design parameters. Outputs as :class:`LoadsComp`'s: ``force`` [M, 3] N,
+    ``moment`` [M, 3] N*m, each coefficient at the instances and ``<name>_mean`` [1]; and
+    ``wake_thrust`` [1], the thrust coefficient the rotor's inflow wake was built for (eq.
+    15.5; 0 for the freestream wake). Derivatives are the core's: the implicit function
+    theorem through the circulation solve (7.7) and the wake's thrust root (15.5).
+    """
+
+    def setup(self):
+        """Declare the parameter inputs and the load outputs."""
+        M = self.case.n_instances
+        self.add_parameter_inputs()
+        self.add_output("force", shape=(M, 3), units="N")
+        self.add_output("moment", shape=(M, 3), units="N*m")
+        for k in coefficient_names(self.case):
+            self.add_output(k, shape=(M,))
+        for k in coefficient_names(self.case):
+            self.add_output(f"{k}_mean", shape=(1,))
+        self.add_output("wake_thrust", shape=(1,))
+
+    def compute_primal(self, *params):
+        """The solve (theory sec. 7-8, 15) and its coefficients."""
+        case = self.case_with(params)
+        sol = solve_case(case)
+        names = coefficient_names(case)
+        return (sol.force, sol.moment, *(sol.coefficients[k] for k in names),
+                *(harmonic.to_fourier(sol.coefficients[k], case.harmonics)[:1]
+                  for k in names), sol.wake_thrust.reshape(1))

@@ -29,6 +29,7 @@ nav:
   - How to choose N, mesh, dt and wake: choosing.md
   - Case files: case_files.md
   - OpenMDAO guide: openmdao.md
+  - Parallel runs (MPI, devices): parallel.md
   - API reference:
       - fduvlm: api/fduvlm.md
       - fduvlm.cases: api/cases.md

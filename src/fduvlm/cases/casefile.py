@@ -48,7 +48,7 @@ FORCE_FREE_KEYS = {"frame", "families", "control_points", "control_points_span",
 # the periodic free wake of the frequency method (theory sec. 14)
 FREE_KEYS = {"solver", "tolerance", "max_iterations", "far_rows"}
 SOLVER_KEYS = {"method", "harmonics", "core", "core_radius", "memory_budget_mb", "periods",
-               "ramp_periods"}
+               "ramp_periods", "devices"}
 REFERENCE_KEYS = {"area", "chord", "span", "point", "up"}
 
 
@@ -320,10 +320,11 @@ def parse_case(data: dict):
     core_radius = _num(solver, "core_radius", "solver", 0.0)
     budget = _num(solver, "memory_budget_mb", "solver", 256.0)
     check_positive("solver.memory_budget_mb", budget)
+    devices = _int(solver, "devices", "solver", None, 1)  # None: automatic (theory 16.1)
     case = Case(tuple(surfaces), flow, ref, rotor_ref, omega=omega, dt=dt, harmonics=harmonics,
                 wake_rows=rows, core=core, core_radius=core_radius,
                 memory_budget=int(max(budget, 1.0) * 2**20), inflow=inflow,
-                far_rows=model_far, far_step=far_step)
+                far_rows=model_far, far_step=far_step, devices=devices)
     case.validate()
     meta = {"name": name, "method": method, "wake_model": model, "periods": periods,
             "ramp_periods": ramp, "keep_all": keep_all}

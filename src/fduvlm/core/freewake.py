@@ -214,7 +214,7 @@ def state(case, Y, far_rows=0):
     s = assemble(ce, wake=Xe)
     top = s["top"]
     te = jnp.asarray(top.te)
-    G = harmonic_solve(s["A"], s["C"], te, s["b"])
+    G = harmonic_solve(s["A"], s["C"], te, s["b"], ce.devices)
     Gw = shed_circulation(s["W"], G, te)
     M = X.shape[0]
     v = lattice_velocity(ce, top, X, s["geo"]["nodes"], Xe, G, Gw.reshape(M, -1))

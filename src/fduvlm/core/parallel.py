@@ -76,7 +76,19 @@ def map_instances(fn, args, devices=None):
             return x
         return jnp.concatenate([x, jnp.broadcast_to(x[:1], (pad,) + x.shape[1:])], 0)
 
-    spec = PartitionSpec(AXIS)
-    out = jax.shard_map(lambda a: jax.lax.map(fn, a), mesh=mesh(D), in_specs=(spec,),
-                        out_specs=spec)(jax.tree_util.tree_map(padded, args))
+    per = (M + pad) // D
+
+    def local(a):  # this device's instances (sliced here: the inputs stay replicated, so
+        # the partitioner moves nothing in), then every device's, gathered: replicated
+        i = jax.lax.axis_index(AXIS)
+        mine = jax.tree_util.tree_map(
+            lambda x: jax.lax.dynamic_slice_in_dim(x, i * per, per, 0), a)
+        return jax.tree_util.tree_map(lambda y: jax.lax.all_gather(y, AXIS, tiled=True),
+                                      jax.lax.map(fn, mine))
+
+    # check_vma off: the gathered value is the same on every device, which the check cannot
+    # infer from all_gather (jax 0.10)
+    out = jax.shard_map(local, mesh=mesh(D), in_specs=(PartitionSpec(),),
+                        out_specs=PartitionSpec(), check_vma=False)(
+        jax.tree_util.tree_map(padded, args))
     return jax.tree_util.tree_map(lambda y: y[:M], out)

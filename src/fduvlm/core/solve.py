@@ -19,65 +19,81 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.linalg import lu_factor, lu_solve
 
+from .parallel import map_instances, shard_count
+
 
 def apply_operator(A, C, te, G):
     """``L G`` of eq. 7.3: ``A[M,P,P]``, ``C[M,P,M,nte]``, ``te[nte]`` indices, ``G[M,P]``."""
     return jnp.einsum("ipq,iq->ip", A, G) + jnp.einsum("ipmt,mt->ip", C, G[:, te])
 
 
-def factor(A, C, te):
+def factor(A, C, te, devices=1):
     """Factorise the operator of eq. 7.3 through the trailing-edge Schur complement
     (eq. 7.4-7.5): M LU factorisations of ``A_i`` and one of ``I + K`` (``(M nte)^2``).
     Returns a tuple usable by :func:`solve_factored` and :func:`solve_factored_transpose`.
-    No gradient flows through the factors (see :func:`harmonic_solve`)."""
+    No gradient flows through the factors (see :func:`harmonic_solve`). With several
+    ``devices`` (theory 16.1) each factorises its own instances, one at a time: jaxlib's
+    batched CPU LU shares one thread pool between the devices and can deadlock there."""
     A = jax.lax.stop_gradient(A)
     C = jax.lax.stop_gradient(C)
     M, P, _ = A.shape
     nte = te.shape[0]
-    lu, piv = jax.vmap(lu_factor)(A)
+    if shard_count(devices, M) > 1:
+        lu, piv = map_instances(lu_factor, A, devices)
+    else:
+        lu, piv = jax.vmap(lu_factor)(A)
     E_T = jnp.zeros((P, nte), dtype=A.dtype).at[te, jnp.arange(nte)].set(1.0)
-    X = _a_solve(lu, piv, jnp.broadcast_to(E_T, (M, P, nte)), 1)  # E A_i^-1 = X_i^T
+    X = _a_solve(lu, piv, jnp.broadcast_to(E_T, (M, P, nte)), 1, devices)  # E A_i^-1 = X_i^T
     K = jnp.einsum("ipt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
     return lu, piv, lu_factor(jnp.eye(M * nte, dtype=A.dtype) + K), C, te
 
 
-def _a_solve(lu, piv, x, trans=0):  # x [M, P, ...]
-    return jax.vmap(lambda l_, p_, y: lu_solve((l_, p_), y, trans=trans))(lu, piv, x)
+def _a_solve(lu, piv, x, trans=0, devices=1):  # x [M, P, ...]
+    """``A_i^-1 x_i`` (or ``A_i^-T x_i``) at every instance: batched on one device, one
+    instance at a time on each of several (the batched CPU triangular solve shares one
+    thread pool between the devices and can deadlock there)."""
+    def one(a):
+        return lu_solve((a[0], a[1]), a[2], trans=trans)
+
+    if shard_count(devices, x.shape[0]) > 1:
+        return map_instances(one, (lu, piv, x), devices)
+    return jax.vmap(lambda l_, p_, y: one((l_, p_, y)))(lu, piv, x)
 
 
-def solve_factored(factors, rhs):
+def solve_factored(factors, rhs, devices=1):
     """``G = L^-1 rhs`` (eq. 7.6) for ``rhs[M, P]`` from :func:`factor`."""
     lu, piv, S_lu, C, te = factors
     M = rhs.shape[0]
-    y = _a_solve(lu, piv, rhs)
+    y = _a_solve(lu, piv, rhs, 0, devices)
     g = lu_solve(S_lu, y[:, te].reshape(-1)).reshape(M, te.shape[0])
-    return y - _a_solve(lu, piv, jnp.einsum("ipmt,mt->ip", C, g))
+    return y - _a_solve(lu, piv, jnp.einsum("ipmt,mt->ip", C, g), 0, devices)
 
 
-def solve_factored_transpose(factors, rhs):
+def solve_factored_transpose(factors, rhs, devices=1):
     """``L^-T rhs`` (the adjoint solve, eq. 7.7) for ``rhs[M, P]``."""
     lu, piv, S_lu, C, te = factors
     M = rhs.shape[0]
-    z = _a_solve(lu, piv, rhs, 1)
+    z = _a_solve(lu, piv, rhs, 1, devices)
     u = jnp.einsum("ipmt,ip->mt", C, z).reshape(-1)
     v = lu_solve(S_lu, u, trans=1).reshape(M, te.shape[0])
     ev = jnp.zeros_like(rhs).at[:, te].set(v)
-    return z - _a_solve(lu, piv, ev, 1)
+    return z - _a_solve(lu, piv, ev, 1, devices)
 
 
-def harmonic_solve(A, C, te, b):
+def harmonic_solve(A, C, te, b, devices=1):
     """Solve eq. 7.3 for ``G[M, P]`` by the trailing-edge Schur complement.
 
     Parameters
     ----------
     A : [M, P, P] bound AIC per instance.  C : [M, P, M, nte] folded wake influence.
     te : [nte] int indices of the trailing-edge rings.  b : [M, P] right-hand side.
+    devices : the devices the instances are spread over (theory 16.1; 1: one).
     """
-    factors = factor(A, C, te)
+    factors = factor(A, C, te, devices)
     return jax.lax.custom_linear_solve(
         lambda G: apply_operator(A, C, te, G), b,
-        lambda _, r: solve_factored(factors, r),
-        lambda _, r: solve_factored_transpose(factors, r))
+        lambda _, r: solve_factored(factors, r, devices),
+        lambda _, r: solve_factored_transpose(factors, r, devices))
 
 
 def dense_operator(A, C, te):

@@ -21,9 +21,9 @@ REPEAT = 5
 
 def measure(comm=None):
     import openmdao.api as om
+    from tests.mpi import problems as pr
 
     from fduvlm.openmdao import MultipointGroup
-    from tests.mpi import problems as pr
 
     t0 = time.perf_counter()
     prob = om.Problem(comm=comm, reports=False)

@@ -104,9 +104,9 @@ def main():
         "processes": prob.comm.size, "success": bool(result.success),
         "driver_iterations": int(result.iter_count), "wall_s": wall,
         "start": {"pitch_deg": 16.0, "twist_deg": 0.0, "points": start,
-                  "CP_weighted": float(sum(wk * start[n]["CP"] for wk, n in zip(w, pts)))},
+                  "CP_weighted": float(sum(wk * start[n]["CP"] for wk, n in zip(w, pts, strict=True)))},
         "optimum": {**design, "points": best,
-                    "CP_weighted": float(sum(wk * best[n]["CP"] for wk, n in zip(w, pts)))},
+                    "CP_weighted": float(sum(wk * best[n]["CP"] for wk, n in zip(w, pts, strict=True)))},
         "wakes": {n: c.wake_model for n, c in pts.items()},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

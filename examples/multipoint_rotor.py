@@ -74,7 +74,8 @@ def build(pts, maxiter):
 
 def values(prob, pts):
     g = lambda k: float(prob.get_val(k, get_remote=True)[0])  # noqa: E731
-    return {n: {"CT": g(f"points.{n}.CT_mean"), "CP": g(f"points.{n}.CP_mean")} for n in pts}
+    return {**{n: {"CT": g(f"points.{n}.CT_mean"), "CP": g(f"points.{n}.CP_mean")}
+               for n in pts}, "CP_weighted": g("CP_mean_weighted")}
 
 
 def main():
@@ -99,14 +100,11 @@ def main():
     if prob.comm.rank != 0:
         return
     out.mkdir(parents=True, exist_ok=True)
-    w = np.array([WEIGHTS[n] for n in pts]) / sum(WEIGHTS.values())
     summary = {
         "processes": prob.comm.size, "success": bool(result.success),
         "driver_iterations": int(result.iter_count), "wall_s": wall,
-        "start": {"pitch_deg": 16.0, "twist_deg": 0.0, "points": start,
-                  "CP_weighted": float(sum(wk * start[n]["CP"] for wk, n in zip(w, pts, strict=True)))},
-        "optimum": {**design, "points": best,
-                    "CP_weighted": float(sum(wk * best[n]["CP"] for wk, n in zip(w, pts, strict=True)))},
+        "start": {"pitch_deg": 16.0, "twist_deg": 0.0, **start},
+        "optimum": {**design, **best},
         "wakes": {n: c.wake_model for n, c in pts.items()},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -6,8 +6,10 @@ On a CPU the devices are made with ``XLA_FLAGS=--xla_force_host_platform_device_
 instances on its own thread. Cases:
 
 * the issue's large case: plunging wing, 16 x 64 panels, N = 5 (M = 11 instances), prescribed
-  wake: the compiled solve, repeated (best of ``REPEAT``), and its reverse-mode gradient of
-  mean CD with respect to every float leaf of the case;
+  wake (the builder's 320 rows): the compiled solve, first call and repeated (best of
+  ``REPEAT``);
+* a mid case, 8 x 32 panels, N = 5: the solve and its reverse-mode gradient of mean CD with
+  respect to every float leaf of the case;
 * the periodic free wake of the test plunging wing (2 x 8 panels, N = 4, 18 rows), where every
   residual evaluation is an M-instance circulation solve plus the induced velocity at every
   wake node.
@@ -35,7 +37,7 @@ from fduvlm.cases import plunging_wing_case  # noqa: E402
 from fduvlm.core.freewake import solve_case_free  # noqa: E402
 from fduvlm.core.uvlm import solve_case  # noqa: E402
 
-REPEAT = 3
+REPEAT = 1
 
 
 def timed(fn, *args):
@@ -76,8 +78,10 @@ def main():
     g = big.surfaces[0].geometry
     print(f"large case: {g.nc} x {g.ns} panels, M = {2 * big.harmonics + 1},"
           f" {big.wake_rows} wake rows")
-    compare("large case, solve (gamma)", big, lambda c: solve_case(c).gamma)
-    compare("large case, d(mean CD)/d(all leaves)", big,
+    compare("large case 16 x 64, solve (gamma)", big, lambda c: solve_case(c).gamma)
+    mid = plunging_wing_case(nc=8, ns=32, harmonics=5)
+    compare("mid case 8 x 32, solve (gamma)", mid, lambda c: solve_case(c).gamma)
+    compare("mid case 8 x 32, d(mean CD)/d(all leaves)", mid,
             jax.grad(lambda c: solve_case(c).mean["CD"]))
     small = plunging_wing_case(nc=2, ns=8, harmonics=4, rows=18, amplitude=0.25, alpha=0.08)
     compare("free wake, plunging wing 2 x 8, N = 4 (nodes)", small,

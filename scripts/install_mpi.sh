@@ -2,15 +2,20 @@
 # The MPI stack of fduvlm's multipoint and DOE runs (docs/parallel.md), into the active Python
 # environment, on Debian 12 / Ubuntu as root: Open MPI and PETSc from the distribution,
 # petsc4py built against that PETSc (PyPI ships petsc4py as source only), mpi4py from its
-# wheel (it loads the system's Open MPI at run time). Measured here: apt 37 s, petsc4py build
-# about 4 min on 2 cores (cached by pip afterwards), mpi4py seconds.
+# wheel (it loads the system's Open MPI at run time). Measured here (Debian 12): apt 37 s,
+# petsc4py build about 4-5 min on 2 cores (cached by pip afterwards), mpi4py seconds.
 set -euo pipefail
-PETSC_VERSION="${PETSC_VERSION:-3.18.5}"  # Debian 12's libpetsc-real-dev
 if ! dpkg -s libpetsc-real-dev >/dev/null 2>&1 || ! command -v mpiexec >/dev/null 2>&1; then
   apt-get update -q >/dev/null
   apt-get install -y --no-install-recommends libpetsc-real-dev openmpi-bin >/dev/null
 fi
 export PETSC_DIR="${PETSC_DIR:-/usr/lib/petsc}"
+# petsc4py must match the PETSc it is built against (Debian 12: 3.18)
+if [ -z "${PETSC_VERSION:-}" ]; then
+  H="$PETSC_DIR/include/petscversion.h"
+  v() { awk -v k="PETSC_VERSION_$1" '$1 == "#define" && $2 == k {print $3}' "$H"; }
+  PETSC_VERSION="$(v MAJOR).$(v MINOR).*"
+fi
 CONSTRAINTS="$(mktemp)"
 trap 'rm -f "$CONSTRAINTS"' EXIT
 # petsc4py 3.18's build script predates setuptools 70's distutils (its rpath hook fails there)

@@ -2,13 +2,14 @@
 
 The M = 2N+1 instances are independent in everything that costs: the Biot-Savart sums that
 build the influence matrices (eq. 7.1-7.2), the induced velocities of the loads (eq. 8.1)
-and of the free wake (eq. 14.1). Only the trailing-edge Schur system (eq. 7.4-7.6, a few
-``(M nte)^2`` numbers) couples them. :func:`map_instances` therefore runs the per-instance
-loop as ``shard_map`` over a one-axis device mesh: each device takes ``ceil(M/D)`` instances
-(the last shard padded with copies of instance 0, cut from the result) and runs them in its
-own loop; what follows is left to XLA's partitioner. With one device it is the plain
-``lax.map``: nothing changes. Every instance sees the same arithmetic on any number of
-devices, so the answer does not depend on D beyond the order of the small Schur reductions.
+and of the free wake (eq. 14.1), and the LU factorisations and triangular solves of the
+``A_i`` (eq. 7.4-7.6). Only the trailing-edge Schur system (a few ``(M nte)^2`` numbers)
+couples them. :func:`map_instances` therefore runs a per-instance loop as ``shard_map`` over
+a one-axis device mesh: each device takes ``ceil(M/D)`` instances (the last shard padded with
+copies of instance 0, cut from the result), slices them from its replicated input, runs them
+in its own loop, and the results are all-gathered, so every device holds all of them and the
+small coupled remainder runs replicated. With one device it is the plain ``lax.map``:
+nothing changes. Each instance sees the same arithmetic on any number of devices.
 """
 
 from __future__ import annotations

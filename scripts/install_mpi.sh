@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The MPI stack of fduvlm's multipoint and DOE runs (docs/parallel.md), into the active Python
-# environment, on Debian 12 / Ubuntu as root: Open MPI and PETSc from the distribution,
+# environment, on Debian 12 (tested) as root: Open MPI and PETSc from the distribution,
 # petsc4py built against that PETSc (PyPI ships petsc4py as source only), mpi4py from its
 # wheel (it loads the system's Open MPI at run time). Measured here (Debian 12): apt 37 s,
 # petsc4py build about 4-5 min on 2 cores (cached by pip afterwards), mpi4py seconds.

@@ -17,6 +17,23 @@ def coefficient_names(case):
     return WING + (ROTOR if case.rotor is not None else ())
 
 
+def add_load_outputs(comp, M):
+    """Declare the load outputs of ``comp`` (shared by LoadsComp and SolveComp)."""
+    comp.add_output("force", shape=(M, 3), units="N")
+    comp.add_output("moment", shape=(M, 3), units="N*m")
+    for k in coefficient_names(comp.case):
+        comp.add_output(k, shape=(M,))
+    for k in coefficient_names(comp.case):
+        comp.add_output(f"{k}_mean", shape=(1,))
+
+
+def load_values(case, force, moment, coef):
+    """The values of :func:`add_load_outputs`' outputs, in order."""
+    names = coefficient_names(case)
+    return (force, moment, *(coef[k] for k in names),
+            *(harmonic.to_fourier(coef[k], case.harmonics)[:1] for k in names))
+
+
 class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
     """Forces, moments and coefficients at every instance and their period means.
 
@@ -42,12 +59,7 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_input("centroid", shape=(M, P, 3), units="m")
         self.add_input("wake_nodes", shape=(M, Nw, 3), units="m")
         self.add_parameter_inputs()
-        self.add_output("force", shape=(M, 3), units="N")
-        self.add_output("moment", shape=(M, 3), units="N*m")
-        for k in coefficient_names(self.case):
-            self.add_output(k, shape=(M,))
-        for k in coefficient_names(self.case):
-            self.add_output(f"{k}_mean", shape=(1,))
+        add_load_outputs(self, M)
 
     def compute_primal(self, *args):
         """Loads and coefficients of the solved circulation (eq. 8.1-8.7)."""
@@ -57,6 +69,4 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
         geo = dict(nodes=nodes, normal=normal, area=area, centroid=centroid)
         W = shed_weights(case, self.times(case))
         _, force, moment, coef = loads(case, top, geo, dict(nodes=nodes_dot), wake, W, G)
-        names = coefficient_names(case)
-        return (force, moment, *(coef[k] for k in names),
-                *(harmonic.to_fourier(coef[k], case.harmonics)[:1] for k in names))
+        return load_values(case, force, moment, coef)

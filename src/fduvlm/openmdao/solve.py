@@ -6,10 +6,9 @@ from __future__ import annotations
 
 import openmdao.api as om
 
-from ..core import harmonic
 from ..core.uvlm import solve_case
 from ._base import ExplicitStage
-from .loads import coefficient_names
+from .loads import add_load_outputs, load_values
 
 
 class SolveComp(ExplicitStage, om.JaxExplicitComponent):
@@ -24,21 +23,13 @@ class SolveComp(ExplicitStage, om.JaxExplicitComponent):
 
     def setup(self):
         """Declare the parameter inputs and the load outputs."""
-        M = self.case.n_instances
         self.add_parameter_inputs()
-        self.add_output("force", shape=(M, 3), units="N")
-        self.add_output("moment", shape=(M, 3), units="N*m")
-        for k in coefficient_names(self.case):
-            self.add_output(k, shape=(M,))
-        for k in coefficient_names(self.case):
-            self.add_output(f"{k}_mean", shape=(1,))
+        add_load_outputs(self, self.case.n_instances)
         self.add_output("wake_thrust", shape=(1,))
 
     def compute_primal(self, *params):
         """The solve (theory sec. 7-8, 15) and its coefficients."""
         case = self.case_with(params)
         sol = solve_case(case)
-        names = coefficient_names(case)
-        return (sol.force, sol.moment, *(sol.coefficients[k] for k in names),
-                *(harmonic.to_fourier(sol.coefficients[k], case.harmonics)[:1]
-                  for k in names), sol.wake_thrust.reshape(1))
+        return (*load_values(case, sol.force, sol.moment, sol.coefficients),
+                sol.wake_thrust.reshape(1))

@@ -1,23 +1,26 @@
-"""Multipoint rotor design: one blade (collective pitch and linear twist) designed for hover,
-axial climb and edgewise flight at once, with fduvlm's MultipointGroup in OpenMDAO.
+"""Multipoint rotor design: the blade twist that serves hover, axial climb and edgewise flight
+at once, each point trimmed to the same thrust with its own collective pitch, with fduvlm's
+MultipointGroup in OpenMDAO.
 
 Rotor: 2 blades, R = 1 m, c = 0.1 m, Omega = 20 rad/s, 1 x 6 panels per blade. Points, each
 with the wake fduvlm picks for it (theory sec. 15, eq. 15.7):
 
 * hover (mu = 0): Landgrebe's wake at its own thrust, N = 0 (steady in the rotating frame);
-* climb (lambda_c = 0.2): the freestream helix, N = 0;
+* climb (lambda_c = 0.16): the freestream helix, N = 0;
 * edgewise (mu = 0.2): the Glauert momentum wake, N = 2.
 
 The hover and edgewise wakes carry their own inflow, so those points run as one whole-solve
-stage (SolveComp); the climb point is the staged chain. Problem (SLSQP):
+stage (SolveComp); the climb point is the staged chain. The twist (linear, root to tip) is
+shared; each point has its own collective (``points.<name>.pitch``, a `local` parameter).
+Problem (SLSQP):
 
     minimise   sum_k w_k CP_k / sum_k w_k        (w: hover 0.5, climb 0.3, edgewise 0.2)
-    subject to CT_k >= CT_k(start) at every point,  pitch in [5, 35] deg, twist in [-30, 5] deg
+    subject to CT_k = CT_req at every point,  twist in [-30, 5] deg,  pitch_k in [5, 50] deg
 
 Run serially, or with the points on their own processes (needs the MPI stack,
 docs/parallel.md):
 
-    python examples/multipoint_rotor.py [--out DIR] [--maxiter 15]
+    python examples/multipoint_rotor.py [--out DIR] [--maxiter 30]
     mpiexec -n 3 python examples/multipoint_rotor.py
 
 Written to OUT (by rank 0): summary.json (start and optimum of every point, the wall time, the
@@ -37,51 +40,51 @@ from fduvlm import parameters as P
 from fduvlm.cases import rotor_case
 from fduvlm.openmdao import MultipointGroup
 
-SHARED = (P.pitch(), P.twist())
+SHARED = (P.twist(),)
 WEIGHTS = {"hover": 0.5, "climb": 0.3, "edgewise": 0.2}
+CT_REQ = 0.008
+START = {"pitch_deg": 24.0, "twist_deg": -12.0}
 
 
 def points(ns=6):
-    base = dict(radius=1.0, chord=0.1, blades=2, pitch=math.radians(16.0), twist=0.0,
-                omega=20.0, nc=1, ns=ns)
+    base = dict(radius=1.0, chord=0.1, blades=2, pitch=math.radians(START["pitch_deg"]),
+                twist=math.radians(START["twist_deg"]), omega=20.0, nc=1, ns=ns)
     return {
         "hover": rotor_case(advance_ratio=0.0, harmonics=0, **base),
-        "climb": rotor_case(advance_ratio=0.2, harmonics=0, **base),
+        "climb": rotor_case(advance_ratio=0.16, harmonics=0, **base),
         "edgewise": rotor_case(advance_ratio=0.2, flow="edgewise", harmonics=2, **base),
     }
 
 
 def build(pts, maxiter):
     prob = om.Problem(reports=False)
-    prob.model.add_subsystem("mp", MultipointGroup(points=pts, shared=SHARED,
-                                                   combine=("CP_mean", "CT_mean"),
-                                                   weights=WEIGHTS), promotes=["*"])
-    prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", maxiter=maxiter, tol=1e-8,
+    prob.model.add_subsystem("mp", MultipointGroup(
+        points=pts, shared=SHARED, local={n: (P.pitch(),) for n in pts},
+        combine=("CP_mean", "CT_mean"), weights=WEIGHTS), promotes=["*"])
+    prob.driver = om.ScipyOptimizeDriver(optimizer="SLSQP", maxiter=maxiter, tol=1e-9,
                                          disp=False)
-    prob.model.add_design_var("pitch", lower=math.radians(5), upper=math.radians(35),
-                              units="rad")
     prob.model.add_design_var("twist", lower=math.radians(-30), upper=math.radians(5),
                               units="rad")
-    prob.model.add_objective("CP_mean_weighted", scaler=100.0)
-    prob.model.add_subsystem("thrust", om.ExecComp(
-        [f"ratio_{n} = CT_{n} / CT0_{n}" for n in pts],
-        **{f"CT0_{n}": {"val": 1.0} for n in pts}))
     for n in pts:
-        prob.model.connect(f"points.{n}.CT_mean", f"thrust.CT_{n}")
-        prob.model.add_constraint(f"thrust.ratio_{n}", lower=1.0)
+        prob.model.add_design_var(f"points.{n}.pitch", lower=math.radians(5),
+                                  upper=math.radians(50), units="rad")
+        prob.model.add_constraint(f"points.{n}.CT_mean", equals=CT_REQ, scaler=100.0)
+    prob.model.add_objective("CP_mean_weighted", scaler=1e3)
     return prob
 
 
 def values(prob, pts):
     g = lambda k: float(prob.get_val(k, get_remote=True)[0])  # noqa: E731
-    return {**{n: {"CT": g(f"points.{n}.CT_mean"), "CP": g(f"points.{n}.CP_mean")}
-               for n in pts}, "CP_weighted": g("CP_mean_weighted")}
+    return {**{n: {"pitch_deg": math.degrees(g(f"points.{n}.pitch")),
+                   "CT": g(f"points.{n}.CT_mean"), "CP": g(f"points.{n}.CP_mean")}
+               for n in pts}, "twist_deg": math.degrees(g("twist")),
+            "CP_weighted": g("CP_mean_weighted")}
 
 
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--out", default="multipoint_rotor_out")
-    p.add_argument("--maxiter", type=int, default=15)
+    p.add_argument("--maxiter", type=int, default=30)
     args = p.parse_args()
     out = Path(args.out)
     pts = points()
@@ -90,21 +93,16 @@ def main():
     prob.setup(mode="rev")
     prob.run_model()
     start = values(prob, pts)
-    for n in pts:  # the thrust each point must keep: its start
-        prob.set_val(f"thrust.CT0_{n}", start[n]["CT"])
     result = prob.run_driver()
     wall = time.perf_counter() - t0
     best = values(prob, pts)
-    design = {"pitch_deg": math.degrees(float(prob.get_val("pitch")[0])),
-              "twist_deg": math.degrees(float(prob.get_val("twist")[0]))}
     if prob.comm.rank != 0:
         return
     out.mkdir(parents=True, exist_ok=True)
     summary = {
         "processes": prob.comm.size, "success": bool(result.success),
         "driver_iterations": int(result.iter_count), "wall_s": wall,
-        "start": {"pitch_deg": 16.0, "twist_deg": 0.0, **start},
-        "optimum": {**design, **best},
+        "CT_required": CT_REQ, "start": start, "optimum": best,
         "wakes": {n: c.wake_model for n, c in pts.items()},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -116,14 +114,14 @@ def main():
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
     x = np.arange(len(pts))
     for i, q in enumerate(("CT", "CP")):
-        ax[i].bar(x - 0.2, [start[n][q] for n in pts], 0.4, label="start (16 deg, no twist)")
+        ax[i].bar(x - 0.2, [start[n][q] for n in pts], 0.4,
+                  label=f"start ({start['twist_deg']:.1f} deg twist)")
         ax[i].bar(x + 0.2, [best[n][q] for n in pts], 0.4,
-                  label=f"optimum ({design['pitch_deg']:.1f} deg, "
-                        f"{design['twist_deg']:.1f} deg twist)")
+                  label=f"optimum ({best['twist_deg']:.1f} deg twist)")
         ax[i].set_xticks(x, list(pts))
         ax[i].set_ylabel(f"mean {q}")
     ax[1].legend(fontsize=8)
-    fig.suptitle("multipoint rotor: weighted mean power at each point's starting thrust")
+    fig.suptitle(f"multipoint rotor: least weighted power, every point at CT = {CT_REQ}")
     fig.tight_layout()
     fig.savefig(out / "design.png", dpi=120)
     print(json.dumps(summary, indent=2))

@@ -115,9 +115,9 @@ def main():
     x = np.arange(len(pts))
     for i, q in enumerate(("CT", "CP")):
         ax[i].bar(x - 0.2, [start[n][q] for n in pts], 0.4,
-                  label=f"start ({start['twist_deg']:.1f} deg twist)")
+                  label=f"start ({start['twist_deg']:.1f} deg twist, not trimmed)")
         ax[i].bar(x + 0.2, [best[n][q] for n in pts], 0.4,
-                  label=f"optimum ({best['twist_deg']:.1f} deg twist)")
+                  label=f"optimum ({best['twist_deg']:.1f} deg twist, trimmed)")
         ax[i].set_xticks(x, list(pts))
         ax[i].set_ylabel(f"mean {q}")
     ax[1].legend(fontsize=8)

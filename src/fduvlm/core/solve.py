@@ -32,32 +32,33 @@ def factor(A, C, te, devices=1):
     (eq. 7.4-7.5): M LU factorisations of ``A_i`` and one of ``I + K`` (``(M nte)^2``).
     Returns a tuple usable by :func:`solve_factored` and :func:`solve_factored_transpose`.
     No gradient flows through the factors (see :func:`harmonic_solve`). With several
-    ``devices`` (theory 16.1) each factorises its own instances, one at a time: jaxlib's
-    batched CPU LU shares one thread pool between the devices and can deadlock there."""
+    ``devices`` (theory 16.1) each factorises its own instances (:func:`_per_instance`)."""
     A = jax.lax.stop_gradient(A)
     C = jax.lax.stop_gradient(C)
     M, P, _ = A.shape
     nte = te.shape[0]
-    if shard_count(devices, M) > 1:
-        lu, piv = map_instances(lu_factor, A, devices)
-    else:
-        lu, piv = jax.vmap(lu_factor)(A)
+    lu, piv = _per_instance(lu_factor, A, devices)
     E_T = jnp.zeros((P, nte), dtype=A.dtype).at[te, jnp.arange(nte)].set(1.0)
     X = _a_solve(lu, piv, jnp.broadcast_to(E_T, (M, P, nte)), 1, devices)  # E A_i^-1 = X_i^T
     K = jnp.einsum("ipt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
     return lu, piv, lu_factor(jnp.eye(M * nte, dtype=A.dtype) + K), C, te
 
 
-def _a_solve(lu, piv, x, trans=0, devices=1):  # x [M, P, ...]
-    """``A_i^-1 x_i`` (or ``A_i^-T x_i``) at every instance: batched on one device, one
-    instance at a time on each of several (the batched CPU triangular solve shares one
-    thread pool between the devices and can deadlock there)."""
-    def one(a):
-        return lu_solve((a[0], a[1]), a[2], trans=trans)
+def _per_instance(fn, args, devices):
+    """``fn`` at every instance of ``args`` (leading axis M): batched (``vmap``) on one
+    device; on several, one instance at a time inside the sharded map (theory 16.1), because
+    jaxlib's batched CPU LU and triangular-solve kernels share one thread pool between the
+    devices and can deadlock there."""
+    M = jax.tree_util.tree_leaves(args)[0].shape[0]
+    if shard_count(devices, M) > 1:
+        return map_instances(fn, args, devices)
+    return jax.vmap(fn)(args)
 
-    if shard_count(devices, x.shape[0]) > 1:
-        return map_instances(one, (lu, piv, x), devices)
-    return jax.vmap(lambda l_, p_, y: one((l_, p_, y)))(lu, piv, x)
+
+def _a_solve(lu, piv, x, trans=0, devices=1):  # x [M, P, ...]
+    """``A_i^-1 x_i`` (or ``A_i^-T x_i``) at every instance."""
+    return _per_instance(lambda a: lu_solve((a[0], a[1]), a[2], trans=trans), (lu, piv, x),
+                         devices)
 
 
 def solve_factored(factors, rhs, devices=1):

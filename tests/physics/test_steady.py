@@ -34,8 +34,11 @@ def test_elliptic_wing_converges_to_lifting_line_and_unit_efficiency():
         effs.append(CL**2 / (math.pi * AR * CD))
     ll = elliptic_lift_slope(AR)
     assert abs(slopes[-1] / ll - 1) < 0.02, slopes
-    # lifting-surface result lies between Helmbold and lifting line (within 0.5%)
-    assert helmbold_lift_slope(AR) * 0.995 < slopes[-1] < ll
+    # the lifting-surface slope lies below lifting line and within 1% of Helmbold's (the
+    # lattice converges to 5.645 from below, 0.7% under Helmbold's 5.686, with the
+    # collocation of eq. 4.7a; 5.637 at 6 x 48)
+    assert helmbold_lift_slope(AR) * 0.99 < slopes[-1] < ll
+    assert slopes[0] < slopes[1] < slopes[2]
     # span efficiency converges monotonically toward 1
     assert abs(effs[-1] - 1) < 0.04, effs
     assert abs(effs[2] - 1) < abs(effs[1] - 1) < abs(effs[0] - 1)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import fduvlm as f
-from fduvlm.core.geometry import rotor_frame
+from fduvlm.core.geometry import collocation_fractions, rotor_frame, stations
 from fduvlm.core.lattice import (
     GridTopology,
     collocation_points,
@@ -41,6 +41,37 @@ def test_ring_lattice_quarter_chord_shift_and_collocation():
     np.testing.assert_allclose(R[:, 0, 0], [0.0625, 0.3125, 0.5625, 0.8125, 1.0625])
     C = collocation_points(X)
     np.testing.assert_allclose(C[:, 0, 0], [0.1875, 0.4375, 0.6875, 0.9375])
+
+
+def test_collocation_sits_at_the_spacing_parameters_midpoint():
+    """Eq. 4.7a: uniform spacing -> mid-span; cosine -> the node map at s_{j+1/2}."""
+    np.testing.assert_allclose(collocation_fractions(7, "uniform", True), 0.5, rtol=0, atol=1e-15)
+    for n, spacing, sym in ((12, "cosine", True), (9, "cosine", False), (12, "cosine-halves", True),
+                            (7, "cosine-halves", True)):
+        e = stations(n, spacing, sym)
+        t = collocation_fractions(n, spacing, sym)
+        y = e[:-1] + t * (e[1:] - e[:-1])
+        s = (np.arange(n) + 0.5) / n
+        if spacing == "cosine":
+            expect = -np.cos(np.pi * s) if sym else 0.5 * (1 - np.cos(np.pi * s))
+        else:
+            u = 2 * s - 1
+            expect = np.sign(u) * 0.5 * (1 - np.cos(np.pi * np.abs(u)))
+        np.testing.assert_allclose(y, expect, rtol=0, atol=1e-14)
+        assert np.all((t > 0) & (t < 1))
+        if sym:  # mirror-symmetric lattice, mirror-symmetric points
+            np.testing.assert_allclose(t, 1 - t[::-1], rtol=0, atol=1e-14)
+    # cosine-halves: nodes clustered at the root too, 0 is a node for an even count
+    e = stations(8, "cosine-halves", True)
+    assert abs(e[4]) < 1e-15 and e[5] - e[4] < e[6] - e[5]
+    # the points of a Wing's lattice are where the fractions say
+    w = f.Wing(span=6.0, nc=2, ns=10, spacing_span="cosine")
+    X = np.asarray(w.nodes())
+    col = np.asarray(collocation_points(w.nodes(), w.span_fractions()))
+    q = X[:-1] + 0.75 * (X[1:] - X[:-1])
+    t = w.span_fractions()
+    np.testing.assert_allclose(col, q[:, :-1] + t[None, :, None] * (q[:, 1:] - q[:, :-1]))
+    assert f.MeshGeometry.from_array(X).span_fractions().tolist() == [0.5] * 10
 
 
 def test_topology_rings_are_closed_loops_and_uniform_sheet_cancels():

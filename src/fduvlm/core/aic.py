@@ -114,7 +114,7 @@ def bound_state(case, t):
         R = ring_nodes(X)
         n, a = panel_normals_areas(X)
         nodes.append(R.reshape(-1, 3))
-        col.append(collocation_points(X).reshape(-1, 3))
+        col.append(collocation_points(X, s.span_fractions()).reshape(-1, 3))
         nrm.append(n.reshape(-1, 3))
         area.append(a.reshape(-1))
         cen.append(grid_centroids(R).reshape(-1, 3))

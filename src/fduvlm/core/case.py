@@ -79,6 +79,12 @@ class Surface:
         """Spanwise panels of the surface's geometry."""
         return self.geometry.ns
 
+    def span_fractions(self):
+        """Spanwise collocation fractions ``[ns]`` of the geometry (eq. 4.7a); a geometry
+        without the method is collocated at mid-span."""
+        fr = getattr(self.geometry, "span_fractions", None)
+        return fr() if callable(fr) else np.full(self.ns, 0.5)
+
     def nodes_at(self, t, omega):
         """Panel nodes ``[nc+1, ns+1, 3]`` at time ``t``."""
         return self.motion.apply(self.geometry.nodes(), t, omega)

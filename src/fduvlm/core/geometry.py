@@ -28,6 +28,7 @@ from ..errors import (
 )
 
 SPACINGS = ("uniform", "cosine")
+WING_SPACINGS = SPACINGS + ("cosine-halves",)
 
 
 def pytree(meta=()):
@@ -46,14 +47,38 @@ def pytree(meta=()):
     return wrap
 
 
+def _spacing_map(spacing: str, symmetric: bool):
+    """The node coordinate as a function of the uniform spacing parameter ``s`` (eq. 4.1a):
+    ``[0, 1]`` (or ``[-1, 1]`` if symmetric). "cosine": one cosine over the whole interval
+    (clustered at both ends: a wing's tips, a blade's root and tip); "cosine-halves" (symmetric
+    only): one cosine over each half, clustered at the root as well (AVL's ``Sspace = 1`` with
+    ``YDUPLICATE``)."""
+
+    def cosine(s):
+        return 0.5 * (1.0 - np.cos(np.pi * s))
+
+    if spacing == "cosine-halves":
+        if not symmetric:
+            raise ValueError("cosine-halves spacing needs a symmetric interval")
+        return lambda s: np.sign(2.0 * s - 1.0) * cosine(np.abs(2.0 * s - 1.0))
+    u = cosine if spacing == "cosine" else (lambda s: s)
+    return (lambda s: 2.0 * u(s) - 1.0) if symmetric else u
+
+
 def stations(n: int, spacing: str, symmetric: bool):
-    """Parametric stations: ``[0, 1]`` (or ``[-1, 1]`` if symmetric), n panels."""
-    s = np.arange(n + 1) / n
-    if spacing == "cosine":
-        u = 0.5 * (1.0 - np.cos(np.pi * s))
-    else:
-        u = s
-    return 2.0 * u - 1.0 if symmetric else u
+    """Parametric stations: ``[0, 1]`` (or ``[-1, 1]`` if symmetric), n panels (eq. 4.1a)."""
+    return _spacing_map(spacing, symmetric)(np.arange(n + 1) / n)
+
+
+def collocation_fractions(n: int, spacing: str, symmetric: bool):
+    """Where each panel's collocation point lies between its two spanwise edges (eq. 4.7a):
+    the image of the spacing parameter's midpoint ``s_{j+1/2}``, as a fraction of the panel
+    width, ``[n]``. Uniform spacing: 1/2 (the geometric mid-span); cosine spacing: the
+    parametric midpoint, as AVL and VortexLattice.jl place it (sec. 4, convergence study)."""
+    f = _spacing_map(spacing, symmetric)
+    edges = f(np.arange(n + 1) / n)
+    mid = f((np.arange(n) + 0.5) / n)
+    return (mid - edges[:-1]) / (edges[1:] - edges[:-1])
 
 
 def rotate(v, axis, angle):
@@ -106,13 +131,14 @@ class Wing:
         check_vector3("surface.origin", self.origin)
         check_int("surface.panels_chordwise", self.nc, 1)
         check_int("surface.panels_spanwise", self.ns, 1)
-        check_choice("surface.spacing", self.spacing_span, SPACINGS)
+        check_choice("surface.spacing", self.spacing_span, WING_SPACINGS)
         check_choice("surface.spacing_chordwise", self.spacing_chord, SPACINGS)
         check_choice("surface.planform", self.planform, ("trapezoid", "elliptic"))
-        if self.planform == "elliptic" and self.spacing_span != "cosine":
+        if self.planform == "elliptic" and self.spacing_span == "uniform":
             raise FduvlmInputError(
                 "surface.spacing", self.spacing_span,
-                "an elliptic planform needs 'cosine' spanwise spacing (tip panels collapse)")
+                "an elliptic planform needs 'cosine' or 'cosine-halves' spanwise spacing "
+                "(tip panels collapse)")
         return self
 
     @property
@@ -128,6 +154,10 @@ class Wing:
     def mean_chord(self):
         """Mean geometric chord ``area / span`` (m)."""
         return self.area / self.span
+
+    def span_fractions(self):
+        """Collocation point of each spanwise panel as a fraction of its width (eq. 4.7a)."""
+        return collocation_fractions(self.ns, self.spacing_span, True)
 
     def nodes(self):
         """Panel corner nodes ``[nc+1, ns+1, 3]`` (eq. 4.1-4.3)."""
@@ -208,6 +238,10 @@ class RotorBlade:
         """The rotor frame ``(e1, e2, e3)``, ``e3`` along the rotor axis (:func:`rotor_frame`)."""
         return rotor_frame(jnp.asarray(self.axis, dtype=float))
 
+    def span_fractions(self):
+        """Collocation point of each radial panel as a fraction of its width (eq. 4.7a)."""
+        return collocation_fractions(self.ns, self.spacing_span, False)
+
     def nodes(self):
         """Panel corner nodes ``[nc+1, ns+1, 3]`` at t = 0 (eq. 4.4)."""
         xi = jnp.asarray(stations(self.nc, self.spacing_chord, False))
@@ -268,6 +302,11 @@ class MeshGeometry:
     def validate(self):
         """Nothing beyond :meth:`from_array`'s checks; returns self."""
         return self
+
+    def span_fractions(self):
+        """A given mesh is collocated at each panel's geometric mid-span (eq. 4.7a: its
+        spacing parameter is not known)."""
+        return np.full(self.ns, 0.5)
 
     def nodes(self):
         """The given panel corner nodes ``[nc+1, ns+1, 3]``."""

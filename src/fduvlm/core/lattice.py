@@ -2,8 +2,8 @@
 (theory sec. 4.2 and 3.3).
 
 Rings are shifted a quarter panel downstream; the last ring row ends a quarter of the last
-panel behind the trailing edge. Collocation points at the panel 3/4-chord (bilinear at
-(0.75, 0.5)); normals from the panel diagonals, pointing to the lifting side.
+panel behind the trailing edge. Collocation points at the panel 3/4-chord, spanwise at
+the spacing parameter's midpoint (eq. 4.7a; mid-span for uniform spacing); normals from the panel diagonals, pointing to the lifting side.
 """
 
 from __future__ import annotations
@@ -23,10 +23,14 @@ def ring_nodes(X):
     return jnp.concatenate([inner, last], axis=0)
 
 
-def collocation_points(X):
-    """Panel 3/4-chord mid-span points ``[nc, ns, 3]`` (eq. 4.7)."""
+def collocation_points(X, span_fractions=None):
+    """Panel collocation points ``[nc, ns, 3]`` (eq. 4.7): at 3/4 of the panel chord, and
+    spanwise at ``span_fractions[ns]`` of the panel width (None: mid-span, 1/2)."""
     q = X[:-1] + 0.75 * (X[1:] - X[:-1])
-    return 0.5 * (q[:, :-1] + q[:, 1:])
+    if span_fractions is None:
+        return 0.5 * (q[:, :-1] + q[:, 1:])
+    t = jnp.asarray(span_fractions, dtype=q.dtype)[None, :, None]
+    return q[:, :-1] + t * (q[:, 1:] - q[:, :-1])
 
 
 def panel_normals_areas(X):

@@ -2,8 +2,9 @@
 (theory sec. 4.2 and 3.3).
 
 Rings are shifted a quarter panel downstream; the last ring row ends a quarter of the last
-panel behind the trailing edge. Collocation points at the panel 3/4-chord, spanwise at
-the spacing parameter's midpoint (eq. 4.7a; mid-span for uniform spacing); normals from the panel diagonals, pointing to the lifting side.
+panel behind the trailing edge. Collocation points at the panel 3/4-chord, spanwise at the
+spacing parameter's midpoint (eq. 4.7a; mid-span for uniform spacing); normals from the panel
+diagonals, pointing to the lifting side.
 """
 
 from __future__ import annotations

@@ -50,6 +50,23 @@ def chord(name="chord"):
     return Parameter(name, "surfaces[*].geometry.chord", "m")
 
 
+def twist_distribution(n, name="twist_dist"):
+    """Twist at ``n`` stations of every ``Wing`` surface (``Wing.twist_dist``, rad, added to
+    the linear twist; the case's wings must carry a ``twist_dist`` of ``n`` values)."""
+    return Parameter(name, "surfaces[*].geometry.twist_dist", "rad", (int(n),))
+
+
+def chord_distribution(n, name="chord_dist"):
+    """Chord factors at ``n`` stations of every ``Wing`` surface (``Wing.chord_dist``)."""
+    return Parameter(name, "surfaces[*].geometry.chord_dist", None, (int(n),))
+
+
+def dihedral_distribution(n, name="dihedral_dist"):
+    """Dihedral at ``n`` stations of every ``Wing`` surface (``Wing.dihedral_dist``, rad,
+    added to ``dihedral``)."""
+    return Parameter(name, "surfaces[*].geometry.dihedral_dist", "rad", (int(n),))
+
+
 def omega(name="omega"):
     """Angular frequency of the motion, or the rotor speed (rad/s)."""
     return Parameter(name, "omega", "rad/s")

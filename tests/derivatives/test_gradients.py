@@ -69,6 +69,33 @@ def test_mean_coefficient_gradient_matches_fd(path, coef, h):
     assert abs(g - fd) <= 1e-6 * max(abs(fd), 1e-3), (g, fd)
 
 
+def test_gradients_wrt_distributions_at_stations_through_named_parameters():
+    """Eq. 4.2a-b: d(mean CL, CD, Cm)/d(twist, chord and dihedral at three stations) of a
+    plunging wing, reverse mode through ``fduvlm.parameters``, against central FD."""
+    from fduvlm import parameters as P
+
+    base = _plunge_case()
+    w = base.surfaces[0].geometry.replace(twist_dist=(0.0, 0.02, -0.03),
+                                          chord_dist=(1.0, 0.9, 0.7),
+                                          dihedral_dist=(0.0, 0.05, 0.1))
+    base = base.replace(surfaces=(base.surfaces[0].__class__(w, base.surfaces[0].motion,
+                                                             base.surfaces[0].name),))
+    params = [P.twist_distribution(3), P.chord_distribution(3), P.dihedral_distribution(3)]
+    x0 = jnp.concatenate([jnp.asarray(x) for x in P.check(base, params)])
+
+    @jax.jit
+    def coefs(x):
+        m = f.solve_case(P.apply(base, params, (x[:3], x[3:6], x[6:]))).mean
+        return jnp.stack([m["CL"], m["CD"], m["Cm"]])
+
+    J = np.asarray(jax.jit(jax.jacrev(coefs))(x0))
+    h = 1e-5
+    for i in range(9):
+        e = jnp.zeros(9).at[i].set(h)
+        fd = (np.asarray(coefs(x0 + e)) - np.asarray(coefs(x0 - e))) / (2 * h)
+        np.testing.assert_allclose(J[:, i], fd, rtol=1e-5, atol=1e-8, err_msg=str(i))
+
+
 def test_gradient_wrt_freestream_vector_and_first_harmonic():
     base = _plunge_case()
 

@@ -93,3 +93,21 @@ def test_reduced_frequency_in_case_files_and_the_pitching_builder():
     m = c.surfaces[0].motion
     assert m.pivot == pytest.approx((0.125, 0.0, 0.0)) and m.amplitude == 0.03
     assert c.omega == pytest.approx(4.0)
+
+
+def test_distributions_in_case_files():
+    """``twist_dist_deg``, ``chord_dist``, ``dihedral_dist_deg`` and ``dist_stations`` in a
+    case file build the same Wing as the Python API (degrees converted)."""
+    from fduvlm.cases import parse_case
+
+    case, _ = parse_case({"flow": {"velocity": [10.0, 0.0, 0.0]},
+                          "surface": {"span": 6.0, "chord": 1.0, "panels_chordwise": 1,
+                                      "panels_spanwise": 4, "twist_dist_deg": [0.0, -2.0, -4.0],
+                                      "chord_dist": [1.0, 0.9, 0.5],
+                                      "dihedral_dist_deg": [0.0, 3.0, 6.0],
+                                      "dist_stations": [0.0, 0.4, 1.0]}})
+    w = case.surfaces[0].geometry
+    assert w.twist_dist == pytest.approx(tuple(math.radians(d) for d in (0.0, -2.0, -4.0)))
+    assert w.chord_dist == (1.0, 0.9, 0.5) and w.dist_stations == (0.0, 0.4, 1.0)
+    assert w.dihedral_dist == pytest.approx((0.0, math.radians(3.0), math.radians(6.0)))
+    assert float(case.reference.area) == pytest.approx(float(w.area))

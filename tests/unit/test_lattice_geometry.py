@@ -74,6 +74,46 @@ def test_collocation_sits_at_the_spacing_parameters_midpoint():
     assert f.MeshGeometry.from_array(X).span_fractions().tolist() == [0.5] * 10
 
 
+def test_twist_chord_and_dihedral_distributions_at_stations():
+    """Eq. 4.2a-b: distributions through stations reproduce the scalar forms they generalise
+    exactly, pass through their values, and are a natural cubic spline between."""
+    b = dict(span=6.0, root_chord=1.2, nc=2, ns=8)
+
+    def nodes(**kw):
+        return np.asarray(f.Wing(**b, **kw).validate().nodes())
+
+    base = nodes()
+    np.testing.assert_array_equal(nodes(twist_dist=(0.0, 0.0)), base)
+    np.testing.assert_allclose(nodes(twist_dist=(0.0, -0.1)), nodes(twist=-0.1), atol=1e-15)
+    np.testing.assert_allclose(nodes(chord_dist=(1.0, 0.5)), nodes(tip_chord=0.6), atol=1e-15)
+    np.testing.assert_allclose(nodes(dihedral_dist=(0.1, 0.1)), nodes(dihedral=0.1), atol=1e-15)
+    assert float(f.Wing(**b, chord_dist=[1.0, 0.5]).area) == pytest.approx(0.9 * 6.0, rel=1e-14)
+    # three stations: through the values at the nodes |eta| = 0, 0.5, 1, a cubic between
+    tw = (0.0, 0.05, -0.1)
+    X = nodes(twist_dist=tw, dist_stations=(0.0, 0.5, 1.0))
+    theta = -np.arctan2(X[-1, :, 2] - X[0, :, 2], X[-1, :, 0] - X[0, :, 0])
+    np.testing.assert_allclose(theta[[4, 6, 8]], tw, atol=1e-14)
+    np.testing.assert_allclose(theta, theta[::-1], atol=1e-15)  # both halves
+    from scipy.interpolate import CubicSpline
+
+    np.testing.assert_allclose(theta[5], CubicSpline([0, 0.5, 1], tw, bc_type="natural")(0.25),
+                               atol=1e-14)
+    # chord factors scale the chord at the stations; the area integrates the spline
+    w = f.Wing(**b, chord_dist=(1.0, 0.8, 0.5))
+    X = np.asarray(w.nodes())
+    np.testing.assert_allclose(np.linalg.norm(X[-1] - X[0], axis=-1)[[4, 6, 8]],
+                               [1.2, 0.96, 0.6], atol=1e-14)
+    from scipy.integrate import quad
+
+    cs = CubicSpline([0, 0.5, 1], [1.0, 0.8, 0.5], bc_type="natural")
+    assert float(w.area) == pytest.approx(6.0 * quad(lambda a: 1.2 * cs(a), 0, 1)[0], rel=1e-12)
+    # dihedral: the height integrates tan(dihedral) outward from the root
+    X = nodes(dihedral_dist=(0.0, 0.2))
+    z = X[0, :, 2]
+    assert z[4] == 0.0 and np.all(np.diff(z[4:]) > 0) and np.all(np.diff(np.diff(z[4:])) > 0)
+    np.testing.assert_allclose(z, z[::-1], atol=1e-15)
+
+
 def test_topology_rings_are_closed_loops_and_uniform_sheet_cancels():
     top = GridTopology.grid(3, 4)
     rng = np.random.default_rng(0)

@@ -26,7 +26,8 @@ TOP_KEYS = {"name", "flow", "surface", "surfaces", "motion", "wake", "solver", "
 FLOW_KEYS = {"velocity", "density"}
 WING_KEYS = {"kind", "name", "span", "chord", "tip_chord", "alpha_deg", "sweep_deg",
              "dihedral_deg", "twist_deg", "panels_chordwise", "panels_spanwise", "spacing",
-             "spacing_chordwise", "planform", "origin", "motion"}
+             "spacing_chordwise", "planform", "origin", "motion", "twist_dist_deg",
+             "chord_dist", "dihedral_dist_deg", "dist_stations"}
 ROTOR_KEYS = {"kind", "name", "radius", "chord", "tip_chord", "blades", "pitch_deg", "twist_deg",
               "root_cutout", "panels_chordwise", "panels_spanwise", "spacing",
               "spacing_chordwise", "hub", "motion"}
@@ -79,6 +80,18 @@ def _vec(table, key, where, default):
     v = table[key]
     check_vector3(f"{where}.{key}", v)
     return tuple(float(x) for x in v)
+
+
+def _list(table, key, where, scale=1.0):
+    """A list of numbers (at least two) as a tuple of floats times ``scale``, or None."""
+    if key not in table:
+        return None
+    v = table[key]
+    if (not isinstance(v, list) or len(v) < 2
+            or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v)):
+        raise FduvlmInputError(f"{where}.{key}", v, "must be a list of at least two numbers")
+    check_finite(f"{where}.{key}", v)
+    return tuple(float(x) * scale for x in v)
 
 
 def _int(table, key, where, default, minimum):
@@ -174,6 +187,10 @@ def _wing(s, where):
         spacing_chord=s.get("spacing_chordwise", "uniform"),
         planform=s.get("planform", "trapezoid"),
         name=str(s.get("name", "wing")),
+        twist_dist=_list(s, "twist_dist_deg", where, math.pi / 180.0),
+        chord_dist=_list(s, "chord_dist", where),
+        dihedral_dist=_list(s, "dihedral_dist_deg", where, math.pi / 180.0),
+        dist_stations=_list(s, "dist_stations", where),
     )
     w.validate()
     return w

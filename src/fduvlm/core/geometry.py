@@ -81,6 +81,27 @@ def collocation_fractions(n: int, spacing: str, symmetric: bool):
     return (mid - edges[:-1]) / (edges[1:] - edges[:-1])
 
 
+def dist_stations(stations_, n: int):
+    """Stations ``[n]`` of a distribution with ``n`` values in the half-span fraction
+    ``|eta|`` (eq. 4.2a): the given tuple, or ``n`` evenly spaced from root (0) to tip (1)."""
+    return np.linspace(0.0, 1.0, n) if stations_ is None else np.asarray(stations_, float)
+
+
+def spline_weights(stations_, x):
+    """``W[len(x), K]`` with ``W @ v`` the natural cubic spline through ``(stations_, v)``
+    evaluated at ``x`` (eq. 4.2a); linear for two stations. Linear in the values, so a
+    distribution stays a differentiable leaf and the weights are static (numpy)."""
+    st = np.asarray(stations_, float)
+    x = np.asarray(x, float)
+    K = st.size
+    if K == 2:
+        t = (x - st[0]) / (st[1] - st[0])
+        return np.stack([1.0 - t, t], axis=-1)
+    from scipy.interpolate import CubicSpline
+
+    return CubicSpline(st, np.eye(K), bc_type="natural", axis=0)(x)
+
+
 def rotate(v, axis, angle):
     """Rodrigues rotation of vectors ``v[..., 3]`` about unit ``axis`` by ``angle`` (eq. 4.5)."""
     k = axis / jnp.linalg.norm(axis)
@@ -89,7 +110,8 @@ def rotate(v, axis, angle):
     return v * c + jnp.cross(k, v) * s + k * kv * (1.0 - c)
 
 
-@pytree(meta=("nc", "ns", "spacing_chord", "spacing_span", "planform", "name"))
+@pytree(meta=("nc", "ns", "spacing_chord", "spacing_span", "planform", "name",
+              "dist_stations"))
 @dataclass(frozen=True)
 class Wing:
     """Full-span wing, symmetric about its root chord.
@@ -100,6 +122,13 @@ class Wing:
     i.e. the geometric angle of attack), origin (root leading edge).
     ``planform`` "trapezoid" or "elliptic" (straight quarter-chord line,
     ``c = c_root sqrt(1 - (2y/b)^2)``).
+
+    Distributions at stations (eq. 4.2a, OpenAeroStruct's conventions): ``twist_dist``
+    (rad, added to the linear twist), ``chord_dist`` (factors on the planform chord) and
+    ``dihedral_dist`` (rad, added to ``dihedral``; the height is its integral), each a tuple
+    of values at ``dist_stations`` (half-span fractions ``|2y/b|`` from 0 at the root to 1 at
+    the tip; None: evenly spaced, as many as values), a natural cubic spline through them
+    (two values: linear). Both halves are the same (the wing stays symmetric).
     """
 
     span: float = 8.0
@@ -116,10 +145,20 @@ class Wing:
     spacing_span: str = "uniform"
     planform: str = "trapezoid"
     name: str = "wing"
+    twist_dist: tuple | None = None
+    chord_dist: tuple | None = None
+    dihedral_dist: tuple | None = None
+    dist_stations: tuple | None = None
+
+    def __post_init__(self):
+        for k in ("twist_dist", "chord_dist", "dihedral_dist", "dist_stations"):
+            if isinstance(getattr(self, k), list):  # hashable, one pytree structure
+                object.__setattr__(self, k, tuple(getattr(self, k)))
 
     def validate(self):
         """Check every field (span, chords, angles within their limits, panel counts,
-        spacings, planform); returns self or raises :class:`~fduvlm.FduvlmInputError`."""
+        spacings, planform, distributions); returns self or raises
+        :class:`~fduvlm.FduvlmInputError`."""
         check_positive("surface.span", self.span)
         check_positive("surface.chord", self.root_chord)
         if self.tip_chord is not None:
@@ -139,6 +178,41 @@ class Wing:
                 "surface.spacing", self.spacing_span,
                 "an elliptic planform needs 'cosine' or 'cosine-halves' spanwise spacing "
                 "(tip panels collapse)")
+        self._check_dists()
+        return self
+
+    def _dists(self):
+        return {k: getattr(self, k) for k in ("twist_dist", "chord_dist", "dihedral_dist")
+                if getattr(self, k) is not None}
+
+    def _check_dists(self):
+        dists = self._dists()
+        if self.dist_stations is not None:
+            st = np.asarray(self.dist_stations, dtype=float) \
+                if np.ndim(self.dist_stations) == 1 else None
+            if (st is None or st.size < 2 or not np.all(np.isfinite(st))
+                    or abs(st[0]) > 1e-12 or abs(st[-1] - 1.0) > 1e-12
+                    or np.any(np.diff(st) <= 0)):
+                raise FduvlmInputError(
+                    "surface.dist_stations", self.dist_stations,
+                    "at least two increasing half-span fractions from 0 (root) to 1 (tip)")
+            if not dists:
+                raise FduvlmInputError("surface.dist_stations", self.dist_stations,
+                                       "stations need a twist_dist, chord_dist or dihedral_dist")
+        limits = {"twist_dist": 45.0, "dihedral_dist": 80.0}
+        for k, v in dists.items():
+            if not isinstance(v, tuple | list) or len(v) < 2:
+                raise FduvlmInputError(f"surface.{k}", v,
+                                       "a tuple of at least two values (root to tip)")
+            if self.dist_stations is not None and len(v) != len(self.dist_stations):
+                raise FduvlmInputError(f"surface.{k}", f"{len(v)} values",
+                                       f"one per station ({len(self.dist_stations)} "
+                                       "dist_stations)")
+            for i, x in enumerate(v):
+                if k == "chord_dist":
+                    check_positive(f"surface.chord_dist[{i}]", x)
+                else:
+                    check_angle(f"surface.{k}[{i}]", x, limits[k])
         return self
 
     @property
@@ -146,9 +220,34 @@ class Wing:
         """Planform area (m^2): trapezoid ``(c_root + c_tip) b / 2``, or elliptic
         ``pi b c_root / 4``."""
         ct = self.root_chord if self.tip_chord is None else self.tip_chord
+        if self.chord_dist is not None:  # Gauss-Legendre, 32 points per station interval
+            st = dist_stations(self.dist_stations, len(self.chord_dist))
+            g, w = np.polynomial.legendre.leggauss(32)
+            lo, hi = st[:-1, None], st[1:, None]
+            x = (0.5 * (lo + hi) + 0.5 * (hi - lo) * g).ravel()
+            wx = (0.5 * (hi - lo) * w).ravel()
+            scale = jnp.asarray(spline_weights(st, x)) @ jnp.stack(
+                [jnp.asarray(c, dtype=float) for c in self.chord_dist])
+            return self.span * jnp.sum(wx * self._planform_chord(x) * scale)
         if self.planform == "elliptic":
             return jnp.pi / 4.0 * self.span * self.root_chord
         return 0.5 * (self.root_chord + ct) * self.span
+
+    def _planform_chord(self, a):
+        """Chord of the planform (before ``chord_dist``) at half-span fractions ``a = |eta|``."""
+        cr = self.root_chord
+        if self.planform == "elliptic":
+            return cr * jnp.sqrt(jnp.clip(1.0 - jnp.asarray(a) ** 2, 0.0, None))
+        ct = cr if self.tip_chord is None else self.tip_chord
+        return cr + (ct - cr) * jnp.asarray(a)
+
+    def _dist_at(self, name, a):
+        """The distribution ``name`` at half-span fractions ``a`` (numpy), or None."""
+        v = getattr(self, name)
+        if v is None:
+            return None
+        W = spline_weights(dist_stations(self.dist_stations, len(v)), a)
+        return jnp.asarray(W) @ jnp.stack([jnp.asarray(x, dtype=float) for x in v])
 
     @property
     def mean_chord(self):
@@ -165,16 +264,21 @@ class Wing:
         eta = jnp.asarray(stations(self.ns, self.spacing_span, True))
         y = 0.5 * self.span * eta
         ay = jnp.abs(y)
+        a = np.abs(np.asarray(stations(self.ns, self.spacing_span, True)))
         cr = self.root_chord
+        chord = self._planform_chord(a)
+        scale = self._dist_at("chord_dist", a)
+        if scale is not None:
+            chord = chord * scale
         if self.planform == "elliptic":
-            chord = cr * jnp.sqrt(jnp.clip(1.0 - eta**2, 0.0, None))
             x_le = 0.25 * (cr - chord)
         else:
-            ct = cr if self.tip_chord is None else self.tip_chord
-            chord = cr + (ct - cr) * jnp.abs(eta)
             x_le = ay * jnp.tan(self.sweep)
-        z = ay * jnp.tan(self.dihedral)
+        z = self._height(a)
         theta = self.twist * jnp.abs(eta)  # nose-up twist
+        extra = self._dist_at("twist_dist", a)
+        if extra is not None:
+            theta = theta + extra
         dx = (xi[:, None] - 0.25) * chord[None, :]
         x = x_le[None, :] + 0.25 * chord[None, :] + dx * jnp.cos(theta)[None, :]
         zz = z[None, :] - dx * jnp.sin(theta)[None, :]
@@ -182,6 +286,18 @@ class Wing:
         pts = jnp.stack([x, yy, zz], axis=-1)
         pts = rotate(pts, jnp.array([0.0, 1.0, 0.0]), self.incidence)
         return pts + jnp.asarray(self.origin, dtype=pts.dtype)
+
+    def _height(self, a):
+        """Dihedral height ``z`` at half-span fractions ``a``: ``|y| tan(dihedral)``, or with a
+        ``dihedral_dist`` the trapezoidal integral of ``tan(dihedral + dist)`` from the root
+        over the lattice stations (eq. 4.2b; exact for a constant dihedral)."""
+        if self.dihedral_dist is None:
+            return 0.5 * self.span * jnp.asarray(a) * jnp.tan(self.dihedral)
+        g = np.unique(np.concatenate([[0.0], a]))
+        slope = jnp.tan(self.dihedral + self._dist_at("dihedral_dist", g))
+        dz = 0.25 * self.span * (slope[1:] + slope[:-1]) * np.diff(g)
+        zg = jnp.concatenate([jnp.zeros(1), jnp.cumsum(dz)])
+        return zg[np.searchsorted(g, a)]
 
     def replace(self, **kw):
         """A copy with the given fields replaced (``dataclasses.replace``)."""

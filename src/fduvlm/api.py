@@ -198,23 +198,24 @@ def flags(perf):
 
 
 def performance(case, mean):
-    """Period-mean performance figures (theory eq. 8.8): for a moving wing the propulsive
+    """Period-mean performance figures (theory eq. 8.8, :func:`~fduvlm.core.loads.
+    performance_figures`) where they mean something: for a moving wing the propulsive
     efficiency ``eta = -CD / CPin`` (thrust power over the input power of the motion) where
-    it thrusts; for a rotor the hover figure of merit ``FM = CT^1.5 / (sqrt(2) CP)`` and, in
-    axial climb, the climb efficiency ``CT lambda_c / CP``."""
+    it thrusts; for a rotor with positive thrust and power the hover figure of merit
+    ``FM = CT^1.5 / (sqrt(2) CP)`` and, in axial climb, the climb efficiency
+    ``CT lambda_c / CP``."""
+    from .core.loads import performance_figures
+
+    figs = {k: float(v) for k, v in performance_figures(
+        case, {k: float(v) for k, v in mean.items()}).items()}
     out = {}
     if case.rotor is not None:
-        ct, cp = mean["CT"], mean["CP"]
-        if ct > 0 and cp > 0:
-            out["figure_of_merit"] = float(ct**1.5 / (np.sqrt(2.0) * cp))
-            from .core.inflow import flight_ratios
-
-            lam_c, _ = flight_ratios(case.flow.velocity, case.rotor.axis, case.omega,
-                                     case.rotor.radius)
-            if lam_c > 0:
-                out["climb_efficiency"] = float(ct * lam_c / cp)
+        if mean["CT"] > 0 and mean["CP"] > 0:
+            out["figure_of_merit"] = figs["figure_of_merit"]
+            if figs["climb_efficiency"] > 0:
+                out["climb_efficiency"] = figs["climb_efficiency"]
     elif case.moving and mean["CPin"] > 0 and mean["CD"] < 0:
-        out["propulsive_efficiency"] = float(-mean["CD"] / mean["CPin"])
+        out["propulsive_efficiency"] = figs["propulsive_efficiency"]
     return out
 
 

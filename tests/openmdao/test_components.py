@@ -42,6 +42,13 @@ def test_group_equals_core_solve(rotor_prob, om_case):
         np.testing.assert_allclose(rotor_prob[k], sol.coefficients[k], rtol=1e-10, atol=1e-10)
         np.testing.assert_allclose(rotor_prob[f"{k}_mean"], sol.mean[k], rtol=1e-10,
                                    atol=1e-10)
+    # performance figures of the means (eq. 8.8), as the core reports them
+    from fduvlm.api import performance
+
+    perf = performance(om_case, {k: float(v) for k, v in sol.mean.items()})
+    assert set(perf) == {"figure_of_merit", "climb_efficiency"}
+    for k, v in perf.items():
+        np.testing.assert_allclose(rotor_prob[k], v, rtol=1e-10)
     J = objective(om_case, sol, {"Dr": 0.1})
     np.testing.assert_allclose(rotor_prob["wake_objective"], J, rtol=1e-10)
 
@@ -55,7 +62,8 @@ def test_partials(rotor_prob, stage):
 
 
 def test_totals_reverse(rotor_prob):
-    data = rotor_prob.check_totals(of=["CT_mean", "CP_mean", "CT", "wake_objective"],
+    data = rotor_prob.check_totals(of=["CT_mean", "CP_mean", "CT", "wake_objective",
+                                       "figure_of_merit"],
                                    wrt=["pitch", "twist", "omega", "wake_cp"], method="fd",
                                    form="central", step=1e-6, out_stream=None)
     assert_check_totals(data, atol=1e-7, rtol=1e-5)
@@ -80,7 +88,9 @@ def test_wing_parameters_with_units(om_wing):
     assert "wake_residual" not in [s.name for s in prob.model.uvlm.system_iter()]
     sol = solve_case(om_wing)
     np.testing.assert_allclose(prob["CL"], sol.coefficients["CL"], rtol=1e-10, atol=1e-10)
-    data = prob.check_totals(of=["CD_mean", "CL", "force"],
+    np.testing.assert_allclose(prob["propulsive_efficiency"],
+                               -prob["CD_mean"] / prob["CPin_mean"], rtol=1e-12)
+    data = prob.check_totals(of=["CD_mean", "CL", "force", "propulsive_efficiency"],
                              wrt=["amplitude", "rho", "v_inf", "span"],
                              method="fd", form="central", step=1e-6, out_stream=None)
     assert_check_totals(data, atol=1e-7, rtol=1e-5)

@@ -103,3 +103,21 @@ def coefficients(case, force, moment, power=None):
         out["CQ"] = torque / (norm * rot.radius)
         out["CP"] = torque * case.omega / (norm * tip)
     return out
+
+
+def performance_figures(case, mean):
+    """Performance figures of the period means (eq. 8.8), traceable: a rotor's figure of
+    merit ``FM = CT |CT|^(1/2) / (sqrt(2) CP)`` (= CT^1.5 / (sqrt 2 CP) for thrust) and
+    climb efficiency ``CT lambda_c / CP`` (``lambda_c = -v.e / (|Omega| R)``); a moving
+    wing's propulsive efficiency ``-CD / CPin``; a steady wing none. Where a figure has a
+    meaning (thrust and power positive) is the caller's to say (``api.performance``)."""
+    if case.rotor is not None:
+        ct, cp = mean["CT"], mean["CP"]
+        e = _unit(jnp.asarray(case.rotor.axis, dtype=float))
+        lam_c = -(jnp.asarray(case.flow.velocity, dtype=float) @ e) / (
+            jnp.abs(case.omega) * case.rotor.radius)
+        return {"figure_of_merit": ct * jnp.sqrt(jnp.abs(ct)) / (jnp.sqrt(2.0) * cp),
+                "climb_efficiency": ct * lam_c / cp}
+    if case.moving:
+        return {"propulsive_efficiency": -mean["CD"] / mean["CPin"]}
+    return {}

@@ -6,6 +6,7 @@ import openmdao.api as om
 
 from ..core import harmonic
 from ..core.aic import case_topology, shed_weights
+from ..core.loads import performance_figures
 from ..core.uvlm import loads
 from ._base import ExplicitStage, sizes, split
 
@@ -17,6 +18,14 @@ def coefficient_names(case):
     return WING + (ROTOR if case.rotor is not None else ())
 
 
+def performance_names(case):
+    """The performance outputs (eq. 8.8): a rotor's figure of merit and climb efficiency,
+    a moving wing's propulsive efficiency, none for a steady wing."""
+    if case.rotor is not None:
+        return ("figure_of_merit", "climb_efficiency")
+    return ("propulsive_efficiency",) if case.moving else ()
+
+
 def add_load_outputs(comp, M):
     """Declare the load outputs of ``comp`` (shared by LoadsComp and SolveComp)."""
     comp.add_output("force", shape=(M, 3), units="N")
@@ -25,13 +34,17 @@ def add_load_outputs(comp, M):
         comp.add_output(k, shape=(M,))
     for k in coefficient_names(comp.case):
         comp.add_output(f"{k}_mean", shape=(1,))
+    for k in performance_names(comp.case):
+        comp.add_output(k, shape=(1,))
 
 
 def load_values(case, force, moment, coef):
     """The values of :func:`add_load_outputs`' outputs, in order."""
     names = coefficient_names(case)
-    return (force, moment, *(coef[k] for k in names),
-            *(harmonic.to_fourier(coef[k], case.harmonics)[:1] for k in names))
+    means = {k: harmonic.to_fourier(coef[k], case.harmonics)[:1] for k in names}
+    perf = performance_figures(case, means)
+    return (force, moment, *(coef[k] for k in names), *(means[k] for k in names),
+            *(perf[k] for k in performance_names(case)))
 
 
 class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
@@ -43,7 +56,9 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
     Outputs: ``force`` [M, 3] N, ``moment`` [M, 3] N*m (about ``reference.point``), and for
     each of CL, CD, CY, Cm, CPin (input power, eq. 8.7; and CT, CQ, CP for a rotor)
     ``<name>`` [M] at the instances and ``<name>_mean`` [1], the period mean (the 0th
-    Fourier coefficient, as in the core).
+    Fourier coefficient, as in the core); the performance figures of the means (eq. 8.8)
+    ``figure_of_merit`` and ``climb_efficiency`` [1] for a rotor, ``propulsive_efficiency``
+    [1] for a moving wing.
     """
 
     def setup(self):

@@ -37,8 +37,12 @@ def compiled(fn, args, static=None):
     if key in CACHE:
         CACHE.move_to_end(key)
         return CACHE[key], 0.0
+    from .io.progress import ticking
+
     t0 = time.perf_counter()
-    exe = fn.lower(*args, **static).compile()
+    name = getattr(fn, "__name__", "solver").strip("_").replace("_", " ")
+    with ticking(f"compiling {name} (once per case structure)"):
+        exe = fn.lower(*args, **static).compile()
     CACHE[key] = exe
     while len(CACHE) > MAX_ENTRIES:
         CACHE.popitem(last=False)

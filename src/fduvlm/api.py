@@ -149,19 +149,23 @@ class Results:
         return out
 
     def summary(self):
-        """One line per coefficient (mean and first-harmonic amplitude; rotors print CT, CQ,
-        CP, wings CL, CD, CY, Cm, CPin), the performance figures, the wake and wall times."""
+        """One line per coefficient (mean and first-harmonic amplitude, or the value of a
+        steady case; rotors print CT, CQ, CP, wings CL, CD, CY, Cm and a moving wing's CPin),
+        the performance figures, the wake and wall times."""
         lines = [f"{self.name}: method={self.method}, N={self.harmonics} "
                  f"({2 * self.harmonics + 1} instances), omega={self.omega:.6g} rad/s"]
         rotor = "CT" in self.mean
         names = ("CT", "CQ", "CP") if rotor else tuple(k for k in WING_NAMES if k in self.mean)
         for k in names:
-            v = self.mean[k]
-            amp = 0.0
+            v = float(self.mean[k])
             f = np.asarray(self.fourier[k])
+            if k == "CPin" and not np.any(f):  # a steady surface does no work
+                continue
             if self.harmonics:
                 amp = float(np.hypot(f[1], f[2]))
-            lines.append(f"  {k:>4}: mean {float(v): .6e}   1st-harmonic amplitude {amp:.6e}")
+                lines.append(f"  {k:>4}: mean {v + 0.0: .6e}   1st-harmonic amplitude {amp:.6e}")
+            else:
+                lines.append(f"  {k:>4}: {v + 0.0: .6e}")
         perf = self.extra.get("performance", {})
         if perf:
             lines.append("  " + ", ".join(f"{k.replace('_', ' ')} {v:.4g}"

@@ -61,9 +61,23 @@ def write_outputs(res, out, vtk=True, plots=True):
 
 
 def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
-    """Solve a case file and write results.json, plots and VTK files into ``out_dir``."""
+    """Solve a case file and write results.json, plots and VTK files into ``out_dir``
+    (``quiet``: no messages and no progress line)."""
+    from .io import progress
+
+    before = progress._ENABLED
+    if quiet:
+        progress.set_enabled(False)
+    try:
+        return _run_case_file(path, out_dir, vtk, plots, quiet)
+    finally:
+        progress.set_enabled(before)
+
+
+def _run_case_file(path, out_dir, vtk, plots, quiet):
     from .api import solve
     from .cases import load_case
+
     t0 = time.perf_counter()
     case, meta = load_case(path)
     if not quiet:

@@ -10,7 +10,6 @@ a run that stops short says so (a warning and ``converged = False``), never sile
 
 from __future__ import annotations
 
-import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -108,7 +107,13 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
 
     x0 = np.asarray(shape0.free_vector(), dtype=float)
     hist = []
-    show = progress
+    from .io.progress import Progress
+
+    bar = Progress(f"force-free wake ({method}): iteration", total=None)
+    if progress is False:
+        bar.mode = "off"
+    elif progress is True and bar.mode == "log":
+        bar.quiet_below, bar.log_every = 0.0, 0.0
     t0 = time.perf_counter()
     last = {}  # the optimiser's latest evaluation: x, objective, gradient, means
 
@@ -121,10 +126,8 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
                 "gradient_norm": float(np.linalg.norm(g)) if g is not None else None,
                 **{k: float(v) for k, v in m.items()}}
         hist.append(item)
-        if show or (show is None and time.perf_counter() - t0 > 5.0):
-            gn = "" if g is None else f"  |grad| {item['gradient_norm']:.3e}"
-            sys.stderr.write(f"  force-free {method}: iter {item['iteration']:4d}  "
-                             f"J {item['objective']:.6e}{gn}\n")
+        gn = "" if g is None else f"  |grad| {item['gradient_norm']:.3e}"
+        bar.update(item["iteration"], f"J {item['objective']:.6e}{gn}")
 
     if auto:  # eq. 13.6a: relative to the residual part of J at the start
         j_res = float(_value_grad(jnp.asarray(x0), case, {k: 0.0 * v for k, v in reg.items()})
@@ -161,6 +164,7 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
         x, Jf, nit, ok, msg = _ipopt(lambda x: J(x)[0], vg, x0, maxiter, gtol, record)
     x = np.asarray(x)
     Jf = float(vg(jnp.asarray(x))[0])
+    bar.close(f"J {J0:.4e} -> {Jf:.4e}, {'converged' if ok else 'not converged'}")
     if not ok:
         warnings.warn(f"force-free wake optimisation ({method}) did not converge in {nit} "
                       f"iterations: {msg}; objective {J0:.4e} -> {Jf:.4e}", stacklevel=2)

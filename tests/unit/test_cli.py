@@ -137,3 +137,21 @@ def test_rerun_replaces_one_run_as_a_whole_and_keeps_other_files(tmp_path, capsy
     blocked.write_text("x")
     assert main(["run", str(p), "-o", str(blocked), "-q"]) == 2
     assert "output" in capsys.readouterr().err and blocked.read_text() == "x"
+
+
+def test_quiet_prints_nothing_even_with_a_live_progress_line(tmp_path, capsys, monkeypatch):
+    """--quiet silences the messages and the progress line (FDUVLM_PROGRESS=1 would draw it
+    even without a terminal); without --quiet the compilation shows on the line."""
+    monkeypatch.setenv("FDUVLM_PROGRESS", "1")
+    p = tmp_path / "case.toml"
+    p.write_text(CASE.replace("rows = 12", "rows = 11"))  # a structure not compiled yet
+    assert main(["run", str(p), "-o", str(tmp_path / "q"), "--no-vtk", "--no-plots", "-q",
+                 "--no-cache"]) == 0
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == ""
+    assert (tmp_path / "q" / "results.json").is_file()
+    p.write_text(CASE.replace("rows = 12", "rows = 13"))
+    assert main(["run", str(p), "-o", str(tmp_path / "v"), "--no-vtk", "--no-plots",
+                 "--no-cache"]) == 0
+    err = capsys.readouterr().err
+    assert "compiling" in err and "\r" in err

@@ -20,7 +20,6 @@ the Python loop over periods only reports progress.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -208,8 +207,9 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
 
     ``wake`` "prescribed" or "free"; ``keep_all`` keeps every shed row (else at most
     ``case.wake_rows``); ``ramp_periods`` > 0 starts with a smooth freestream ramp (12.4),
-    0 is an impulsive start. A progress line is printed per period on long runs
-    (``progress=None``: when the run is expected to take over ~3 s).
+    0 is an impulsive start. A progress line follows the periods (:mod:`fduvlm.io.progress`:
+    live on a terminal, else one line for a run over 3 s; ``progress`` False: none, True:
+    always).
     """
     case.validate()
     periods = check_int("solver.periods", periods, 1)
@@ -239,9 +239,15 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
     free = wake == "free"
     carry = _initial_state(c)
     hist = []
-    show = progress
     block, tc = compiled(_block, (c, lu, carry, 0, t_ramp), dict(spp=spp, free=free))
     t_compile += tc
+    from ..io.progress import Progress
+
+    bar = Progress("time-marching: period", total=periods, quiet_below=3.0)
+    if progress is False:
+        bar.mode = "off"
+    elif progress is True and bar.mode == "log":
+        bar.quiet_below = 0.0
     for k in range(periods):
         tb = time.perf_counter()
         carry, out = block(c, lu, carry, k * spp, t_ramp)
@@ -249,16 +255,8 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
         if k < periods - 1:  # keep the wake history of the last period only
             out = {kk: v for kk, v in out.items() if not kk.startswith("wake")}
         hist.append(out)
-        el = time.perf_counter() - tb
-        if show is None:
-            show = el * periods > 3.0
-        if show:
-            bar = "#" * int(20 * (k + 1) / periods)
-            sys.stderr.write(f"\r  time-marching [{bar:<20}] period {k + 1}/{periods} "
-                             f"({el:.2f} s)")
-            sys.stderr.flush()
-    if show:
-        sys.stderr.write("\n")
+        bar.update(k + 1, f"{time.perf_counter() - tb:.2f} s a period")
+    bar.close()
     total = time.perf_counter() - t0
     gamma = np.concatenate([np.asarray(h["gamma"]) for h in hist])
     force = np.concatenate([np.asarray(h["force"]) for h in hist])

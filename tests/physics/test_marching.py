@@ -100,7 +100,10 @@ def test_impulsive_start_approaches_wagner_with_aspect_ratio():
         sel = (s >= 5) & (s <= 22)
         errs.append(np.abs(cl[sel] - wagner[sel]).max())
     assert errs[1] < errs[0]
-    assert errs[1] < 0.015, errs
+    # largest at s = 5, the step and the chordwise panel (|v| dt = c/nc, 0.25 c): 0.0155 at
+    # ns = 12, 0.0152 at ns = 24 (spanwise converged; 0.0146 with the mid-span collocation
+    # before eq. 4.7a, whose spanwise error happened to offset it)
+    assert errs[1] < 0.016, errs
 
 
 def test_marching_steady_case_converges_to_frequency_steady():

@@ -51,7 +51,9 @@ def test_rectangular_wing_converges_to_lifting_line():
         w = f.Wing(span=AR, root_chord=1.0, incidence=alpha, nc=nc, ns=ns, spacing_span="cosine")
         vals.append(float(steady(w).mean["CL"]) / alpha)
     ll = lifting_line_lift_slope(AR)
-    assert abs(vals[-1] / ll - 1) < 0.02, (vals, ll)
+    # below lifting line, within 3%: the converged lattice sits 2.0% under it at AR 20 (the
+    # lifting-surface correction; 5.433 against 5.544 at 6 x 36)
+    assert 0.97 < vals[-1] / ll < 1.0, (vals, ll)
     d1, d2 = abs(vals[1] - vals[0]), abs(vals[2] - vals[1])
     assert d2 < d1  # converging with refinement
 

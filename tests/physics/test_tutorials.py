@@ -11,6 +11,13 @@ def test_steady_wing_tutorial_approaches_lifting_line(tmp_path):
     for planform in ("elliptic", "trapezoid"):
         s4, ll4, hb4 = by[(planform, 4.0)]
         s20, ll20, _ = by[(planform, 20.0)]
-        assert abs(s20 / ll20 - 1) < 0.02, (planform, s20, ll20)  # 2 x 12 panels
-        assert s4 < ll4 and abs(s4 / hb4 - 1) < 0.03  # low AR: below LL, near Helmbold
+        # 2 x 12 panels; a lifting surface lies below lifting line at AR 20 (the lattice
+        # converges from below, eq. 4.7a, to 1.2% (elliptic) and 2.0% (rectangular) under it)
+        assert 0.97 < s20 / ll20 < 1.0, (planform, s20, ll20)
+        assert s4 < ll4
+        if planform == "elliptic":  # Helmbold's formula is for elliptic wings: below it,
+            # within 6% at 2 x 12 (5.0%; 3.4% at 8 x 80, the lattice converged to 0.5%)
+            assert 0.94 < s4 / hb4 < 1.0, (s4, hb4)
+        else:  # a rectangular wing lifts less than the elliptic one of its aspect ratio
+            assert s4 < by[("elliptic", 4.0)][0] and s20 < by[("elliptic", 20.0)][0]
         assert s20 > s4

@@ -78,15 +78,18 @@ def rotor_surfaces(radius=1.0, chord=0.1, blades=2, pitch=0.1, twist=0.0, root_c
 def rotor_case(radius=0.8, chord=0.2, blades=2, pitch=0.7853981633974483, omega=10.0,
                advance_ratio=0.313, flow="axial", nc=2, ns=8, harmonics=2, rows=None,
                dt=None, twist=0.0, root_cutout=0.2, density=1.225, axis=(0.0, 0.0, 1.0),
-               hub=(0.0, 0.0, 0.0), inflow="auto", far_rows=None, far_step=3) -> Case:
+               hub=(0.0, 0.0, 0.0), inflow="auto", far_rows=None, far_step=3, tip_chord=None,
+               spacing="uniform", spacing_chordwise="uniform") -> Case:
     """A rotor turning at ``omega`` about ``axis`` (default pitch 45 deg). ``flow`` =
     "axial" (climb: freestream ``-mu omega R`` along the axis) or "edgewise" (freestream
     along +x in the disk plane). ``inflow`` the wake model (theory sec. 15; "auto": the rule
     of eq. 15.7, Landgrebe's wake in hover and slow climb), ``far_rows`` / ``far_step`` its
-    far wake (None: 10 revolutions, 3 steps a row)."""
+    far wake (None: 10 revolutions, 3 steps a row); ``tip_chord``, ``spacing`` and
+    ``spacing_chordwise`` as for :class:`~fduvlm.RotorBlade`."""
     check_positive("motion.omega", omega)
     check_finite("advance_ratio", advance_ratio)
-    surfs = rotor_surfaces(radius, chord, blades, pitch, twist, root_cutout, nc, ns, hub, axis)
+    surfs = rotor_surfaces(radius, chord, blades, pitch, twist, root_cutout, nc, ns, hub, axis,
+                           tip_chord, spacing, spacing_chordwise)
     a = np.asarray(axis, float) / np.linalg.norm(np.asarray(axis, float))
     V = advance_ratio * omega * radius
     if flow == "axial":

@@ -80,10 +80,12 @@ def check_chord_order(X, v_rel, name="surface"):
     chord = X[-1] - X[0]  # leading to trailing edge, per spanwise station
     v = v_rel[-1]
     speed = np.linalg.norm(v, axis=-1)
-    seen = speed > 1e-9 * max(float(speed.max()), 1e-300)
+    length = np.linalg.norm(chord, axis=-1)  # 0 at an elliptic wing's tips
+    seen = (speed > 1e-9 * max(float(speed.max()), 1e-300)) & (
+        length > 1e-12 * max(float(length.max()), 1e-300))
     if not seen.any():
         return
-    cos = np.sum(chord * v, -1)[seen] / (np.linalg.norm(chord, axis=-1)[seen] * speed[seen])
+    cos = np.sum(chord * v, -1)[seen] / (length[seen] * speed[seen])
     if np.all(cos < 0.0):
         raise FduvlmInputError(
             f"{name} chordwise node order", f"trailing edge upstream at "

@@ -39,7 +39,8 @@ def test_simple_wing_matches_avl(spacing, alpha, cl, cm, tol):
 def test_cosine_spacing_collocated_at_the_parametric_midpoint_converges_fast():
     """Eq. 4.7a (examples/spanwise_collocation.py): cosine-spaced, 12 panels over the span are
     within 0.2% of 96; uniform spacing and cosine collocated at the geometric mid-span are
-    4-5% high at 12 and first order. Rectangular AR 6 wing, 2 x ns panels."""
+    4-5% high at 12 and first order. Rectangular AR 6 wing, 2 x ns panels (cosine-halves at
+    12 per half: the AVL run-2 test above)."""
 
     def cl(ns, spacing, mid=False):
         w = f.Wing(span=6.0, root_chord=1.0, nc=2, ns=ns, spacing_span=spacing)
@@ -51,6 +52,5 @@ def test_cosine_spacing_collocated_at_the_parametric_midpoint_converges_fast():
 
     fine = cl(96, "cosine")
     assert abs(cl(12, "cosine") / fine - 1) < 2e-3
-    assert abs(cl(12, "cosine-halves") / fine - 1) < 3e-3
     for coarse in (cl(12, "uniform"), cl(12, "cosine", mid=True)):
         assert 0.03 < coarse / fine - 1 < 0.06

@@ -197,7 +197,8 @@ def flags(perf):
     if fm is not None and fm > 1.0:
         return [f"figure of merit {fm:.3f} > 1 (the actuator-disk bound): the induced power is "
                 "too low to be physical, likely a tip vortex passing close to the following "
-                "blade; refine the panels or check the wake"]
+                "blade, or a coarse lattice (the near-field induced drag converges slowly, "
+                "theory 4.7a); refine the panels or check the wake"]
     return []
 
 

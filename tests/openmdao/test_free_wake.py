@@ -31,7 +31,9 @@ def free_case():
 def free_prob(free_case):
     prob = om.Problem(reports=False)
     prob.model.add_subsystem("uvlm", UVLMGroup(case=free_case, parameters=PARAMS,
-                                               free_wake=True), promotes=["*"])
+                                               free_wake=True,
+                                               free_wake_options={"far_rows": 2}),
+                             promotes=["*"])
     prob.setup(mode="rev")
     prob.run_model()
     return prob
@@ -43,7 +45,9 @@ def _ct(case, x):
 
 @pytest.mark.slow
 def test_free_wake_group_equals_core_and_its_totals_are_exact(free_prob, free_case):
-    sol, rep = solve_case_free(free_case)
+    """With 2 rows of far wake (eq. 14.9) beyond the 10 free rows."""
+    sol, rep = solve_case_free(free_case, far_rows=2)
+    assert free_prob["wake_nodes"].shape[1] == sol.wake_nodes.shape[1] > 0
     assert float(free_prob["free_wake_residual"][0]) <= 1e-10
     np.testing.assert_allclose(free_prob["wake_nodes"], sol.wake_nodes, rtol=1e-9, atol=1e-10)
     np.testing.assert_allclose(free_prob["CT_mean"], sol.mean["CT"], rtol=1e-9)

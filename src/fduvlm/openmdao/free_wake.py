@@ -6,7 +6,14 @@ from __future__ import annotations
 import jax.numpy as jnp
 import openmdao.api as om
 
-from ..core.freewake import DEFAULT_METHOD, METHODS, full_nodes, solve_wake
+from ..core.freewake import (
+    DEFAULT_METHOD,
+    METHODS,
+    extended,
+    extended_nodes,
+    full_nodes,
+    solve_wake,
+)
 from ._base import ExplicitStage, sizes
 
 
@@ -28,6 +35,7 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
         self.options.declare("solver", default=DEFAULT_METHOD, values=METHODS)
         self.options.declare("tolerance", default=1e-10, types=float)
         self.options.declare("max_iterations", default=None, types=(int, type(None)))
+        self.options.declare("far_rows", default=0, types=int, lower=0)
 
     def setup(self):
         """Declare the parameter inputs and ``wake_nodes`` [M, Nw, 3] (m) and the
@@ -35,7 +43,7 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
         from ..core.freewake import free_case
 
         self.options["case"] = free_case(self.options["case"])  # no inflow model, far rows
-        n = sizes(self.case)
+        n = sizes(extended(self.case, self.options["far_rows"]))
         self.add_parameter_inputs()
         self.add_output("wake_nodes", shape=(n["M"], n["Nw"], 3), units="m")
         self.add_output("free_wake_residual", shape=(1,))
@@ -43,7 +51,8 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
     def get_self_statics(self):
         """Static values of the jitted compute (the case and the solver options)."""
         o = self.options
-        return super().get_self_statics() + (o["solver"], o["tolerance"], o["max_iterations"])
+        return super().get_self_statics() + (o["solver"], o["tolerance"], o["max_iterations"],
+                                             o["far_rows"])
 
     def compute_primal(self, *params):
         """Wake nodes of the converged periodic free wake (eq. 14.1) for these
@@ -51,5 +60,6 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
         o = self.options
         case = self.case_with(params)
         Y, rep = solve_wake(case, method=o["solver"], tol=o["tolerance"],
-                            maxiter=o["max_iterations"])
-        return full_nodes(case, self.times(case), Y), jnp.reshape(rep["residual"], (1,))
+                            maxiter=o["max_iterations"], far_rows=o["far_rows"])
+        X = extended_nodes(case, full_nodes(case, self.times(case), Y), o["far_rows"])
+        return X, jnp.reshape(rep["residual"], (1,))

@@ -25,8 +25,8 @@ class UVLMGroup(om.Group):
     by every stage), ``force_free`` (add the wake residual stage; default: whenever the case
     has a wake shape), ``regularization`` and ``free_wake`` (the periodic free wake of theory
     sec. 14, :class:`FreeWakeComp`, in place of the wake geometry stage, with
-    ``free_wake_options``: solver, tolerance, max_iterations) and ``staged``: None (default)
-    chains the stages where they can hold the case and otherwise -- a rotor whose wake
+    ``free_wake_options``: solver, tolerance, max_iterations, far_rows) and ``staged``: None
+    (default) chains the stages where they can hold the case and otherwise -- a rotor whose wake
     carries its own inflow (theory sec. 15) -- uses one :class:`SolveComp` with the same
     load outputs; False always the one stage, True always the chain (refusing an inflow
     model). Every variable is promoted by its name; the linear solver is
@@ -87,16 +87,22 @@ class UVLMGroup(om.Group):
         if free and shaped(case):
             raise FduvlmInputError("free_wake", True, "the periodic free wake replaces the "
                                    "case's wake shape: give a case with wake_shape = None")
-        wake = (("wake_geometry", FreeWakeComp, dict(self.options["free_wake_options"] or {}))
-                if free else ("wake_geometry", WakeGeometryComp, {}))
+        fw = dict(self.options["free_wake_options"] or {})
+        wake = (("wake_geometry", FreeWakeComp, fw) if free
+                else ("wake_geometry", WakeGeometryComp, {}))
         stages = [("bound_mesh", BoundMeshComp, {}), wake,
                   ("influence", InfluenceComp, {}), ("circulation", CirculationComp, {}),
                   ("loads", LoadsComp, {})]
         if ff and not free:
             stages.append(("wake_residual", WakeResidualComp,
                            {"regularization": self.options["regularization"]}))
+        # the stages after a free wake with far rows see its free and far rows (eq. 14.9)
+        from ..core.freewake import extended
+
+        after = dict(kw, case=extended(case, int(fw.get("far_rows", 0)))) if free else kw
         for name, cls, extra in stages:
-            self.add_subsystem(name, cls(matrix_free=True, **kw, **extra), promotes=["*"])
+            own = kw if name in ("bound_mesh", "wake_geometry") else after
+            self.add_subsystem(name, cls(matrix_free=True, **own, **extra), promotes=["*"])
         self._parameter_defaults(case, params)
         if shaped(case):
             self.set_input_defaults("wake_cp", val=np.asarray(case.wake_shape.free_vector()))

@@ -63,6 +63,26 @@ def test_hover_thrust_against_blade_element_momentum(hover_ct):
 
 
 @pytest.mark.slow
+def test_cosine_blades_meet_blade_element_momentum():
+    """With cosine radial spacing (collocated at the spacing parameter's midpoint, eq. 4.7a)
+    the 2 x 8 lattice meets BEMT with tip loss: fast axial climb (freestream helix, no model)
+    within 1% (measured 0.996), hover with the Landgrebe wake within 5% at 8 and 12 deg
+    (1.018, 0.993). Uniform blades of 8 panels read 12-13% above (first-order spanwise error,
+    docs/choosing.md)."""
+    climb = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(20.0), omega=OMEGA,
+                       advance_ratio=0.2, nc=2, ns=8, harmonics=0, rows=36 * 8, dt=DT,
+                       spacing="cosine")
+    ratio = f.solve(climb).mean["CT"] / bemt_thrust_coefficient(math.radians(20.0), 2, 0.1,
+                                                                climb_ratio=0.2)
+    assert abs(ratio - 1) < 0.01, ratio
+    for th in (8.0, 12.0):
+        res = f.solve(_hover(th, spacing="cosine"))
+        assert res.extra["wake"]["inflow"] == "landgrebe" and res.extra["wake"]["converged"]
+        ratio = res.mean["CT"] / bemt_thrust_coefficient(math.radians(th), 2, 0.1)
+        assert abs(ratio - 1) < 0.05, (th, ratio)
+
+
+@pytest.mark.slow
 def test_inflow_wake_is_consistent_and_differentiable():
     """The wake's thrust equals the solved mean CT (eq. 15.5), and d CT / d pitch through the
     thrust root (implicit function theorem) equals a central difference of converged solves."""

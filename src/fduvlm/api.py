@@ -254,11 +254,13 @@ def results_from_solution(case, sol, name="case", wall=None, extra=None):
         extra=extra or {})
 
 
-def solve(case, name="case", validate=True) -> Results:
+def solve(case, name="case", validate=True, strict=False) -> Results:
     """Validate, compile (cached per case structure) and solve a case.
 
     ``wall_time_s`` reports ``compile`` (JIT compilation, 0 when cached), ``solve`` (the
-    compiled solve alone, as a repeated call sees it) and ``total``.
+    compiled solve alone, as a repeated call sees it) and ``total``. ``strict``: refuse an
+    answer whose wake passes within a few core radii of a surface (theory 3.2a) instead of
+    warning.
     """
     t0 = time.perf_counter()
     if validate:
@@ -267,7 +269,7 @@ def solve(case, name="case", validate=True) -> Results:
     t1 = time.perf_counter()
     sol = jax.block_until_ready(fn(case))
     t_solve = time.perf_counter() - t1
-    res = checked_results(case, sol, name)
+    res = checked_results(case, sol, name, strict=strict)
     res.wall_time_s = {"total": time.perf_counter() - t0, "compile": t_compile, "solve": t_solve}
     return res
 
@@ -311,8 +313,52 @@ def wake_report(case, sol):
     return rep
 
 
-def checked_results(case, sol, name="case", extra=None):
-    """:class:`Results` of a solution, refusing non-finite circulation or forces."""
+PROXIMITY_CORES = 3.0  # a wake filament nearer than this many core radii is flagged
+
+
+def wake_proximity(case, res):
+    """How close the wake comes to the points where the kernel is evaluated (theory 3.2a):
+    the smallest distance between any wake filament (the trailing-edge line itself, which is
+    bound, left out) and any panel centre (the collocation points' stand-in) or bound segment
+    midpoint (where the loads take their velocity), over every instance; in metres, in core
+    radii, and where. A filament within a few core radii of such a point makes the answer
+    depend on the core model and on the wake's exact position."""
+    from .core.aic import core_radius_sq
+    from .core.lattice import grid_centroids, grid_segments, nearest_segment
+
+    rc = float(np.sqrt(core_radius_sq(case)))
+    names = [s.name for s in case.surfaces]
+    best = None
+    for i in range(res.time.shape[0]):
+        pts, owner = [], []
+        for k, R in enumerate(res.bound_nodes):
+            a, b = grid_segments(R[i])
+            p = np.concatenate([grid_centroids(R[i]).reshape(-1, 3), 0.5 * (a + b)])
+            pts.append(p)
+            owner += [k] * len(p)
+        wa, wb, wown = [], [], []
+        for k, W in enumerate(res.wake_nodes):
+            a, b = grid_segments(W[i])
+            keep = np.ones(len(a), bool)
+            keep[:W.shape[2] - 1] = False  # row 0's spanwise segments: the bound TE line
+            wa.append(a[keep])
+            wb.append(b[keep])
+            wown += [k] * int(keep.sum())
+        if not wown:
+            return None
+        d, e, s = nearest_segment(np.concatenate(pts), np.concatenate(wa), np.concatenate(wb))
+        if best is None or d < best["distance_m"]:
+            best = {"distance_m": d, "core_radii": d / rc, "instance": i,
+                    "wake_of": names[wown[s]], "near": names[owner[e]]}
+    best["core_radius_m"] = rc
+    best["flagged"] = bool(best["core_radii"] < PROXIMITY_CORES)
+    return best
+
+
+def checked_results(case, sol, name="case", extra=None, strict=False):
+    """:class:`Results` of a solution, refusing non-finite circulation or forces; the wake
+    proximity (:func:`wake_proximity`) in ``extra["proximity"]``, a warning when flagged
+    (``strict``: an error instead)."""
     finite_or_raise("circulation", sol.gamma)
     finite_or_raise("forces", sol.force)
     extra = dict(extra or {})
@@ -333,4 +379,20 @@ def checked_results(case, sol, name="case", extra=None):
                           "axis": [float(x) for x in np.asarray(case.rotor.axis, float)]}
     if "wake" not in extra:
         extra["wake"] = wake_report(case, sol)
-    return results_from_solution(case, sol, name, extra={**flow_parameters(case), **extra})
+    res = results_from_solution(case, sol, name, extra={**flow_parameters(case), **extra})
+    prox = wake_proximity(case, res)
+    if prox is not None:
+        res.extra["proximity"] = prox
+        if prox["flagged"]:
+            note = (f"the wake of {prox['wake_of']!r} passes {prox['distance_m']:.3g} m "
+                    f"({prox['core_radii']:.2g} core radii) from a collocation point or bound "
+                    f"segment of {prox['near']!r} at instance {prox['instance']}: the answer "
+                    "there depends on the vortex core and the wake's exact position (theory "
+                    "3.2a); use a free wake, move the surfaces apart or check a refinement")
+            if strict:
+                raise FduvlmInputError("strict", True, note)
+            import warnings
+
+            warnings.warn(note, RuntimeWarning, stacklevel=3)
+            res.extra["warnings"] = res.extra.get("warnings", []) + [note]
+    return res

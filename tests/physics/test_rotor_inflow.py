@@ -82,6 +82,28 @@ def test_cosine_blades_meet_blade_element_momentum():
         assert abs(ratio - 1) < 0.05, (th, ratio)
 
 
+def test_wake_through_a_blade_is_flagged_and_refused_when_strict():
+    """Theory 3.2a: the issue's edgewise rotor (4 blades, mu 0.06) with the in-plane
+    freestream wake puts a wake filament on the next blade (distance 0): warned, listed in
+    results.json, refused with strict=True; the default momentum wake is clear of it."""
+    from fduvlm.errors import FduvlmInputError
+
+    def case(inflow):
+        return rotor_case(radius=1.0, chord=0.1, blades=4, pitch=math.radians(8.0),
+                          omega=20.0, advance_ratio=0.06, flow="edgewise", nc=3, ns=3,
+                          harmonics=1, rows=72, inflow=inflow)
+
+    with pytest.warns(RuntimeWarning, match="core radii"):
+        res = f.solve(case("freestream"))
+    p = res.extra["proximity"]
+    assert p["flagged"] and p["core_radii"] < 1e-6 and p["wake_of"] != p["near"]
+    assert any("core radii" in w for w in res.to_dict()["warnings"])
+    with pytest.raises(FduvlmInputError, match="strict"):
+        f.solve(case("freestream"), strict=True)
+    clear = f.solve(case("auto")).extra["proximity"]
+    assert not clear["flagged"] and clear["core_radii"] > 100
+
+
 @pytest.mark.slow
 def test_inflow_wake_is_consistent_and_differentiable():
     """The wake's thrust equals the solved mean CT (eq. 15.5), and d CT / d pitch through the

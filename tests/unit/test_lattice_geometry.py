@@ -201,3 +201,21 @@ def test_sampled_motion_interpolates_trigonometrically():
     for tq in (0.1, -2.0, 5.3):
         np.testing.assert_allclose(s.apply(X0, tq, omega), pl.apply(X0, tq, omega), atol=1e-12)
     jax.jit(lambda tt: s.apply(X0, tt, omega))(0.3)
+
+
+def test_nearest_segment_equals_brute_force():
+    """The pruned k-d tree search (theory 3.2a) returns the brute-force minimum."""
+    from fduvlm.core.lattice import nearest_segment
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        p = rng.normal(size=(40, 3))
+        a = rng.normal(size=(60, 3))
+        b = a + rng.normal(scale=rng.uniform(0.05, 2.0), size=(60, 3))
+        ab = b - a
+        t = np.clip(np.einsum("esk,sk->es", p[:, None] - a[None], ab) / np.sum(ab * ab, -1),
+                    0, 1)
+        d = np.linalg.norm(p[:, None] - (a[None] + t[..., None] * ab[None]), axis=-1)
+        got, e, s = nearest_segment(p, a, b)
+        assert got == pytest.approx(d.min(), rel=1e-12, abs=1e-15)
+        assert d[e, s] == pytest.approx(got, rel=1e-12, abs=1e-15)

@@ -230,3 +230,42 @@ class GridTopology:
             out.append((rows[..., 1:, :] - rows[..., :-1, :]).reshape(lead + (-1,)))
             out.append((cols[..., :, :-1] - cols[..., :, 1:]).reshape(lead + (-1,)))
         return jnp.concatenate(out, axis=-1)
+
+
+def grid_segments(R):
+    """Endpoints ``(a, b)`` ``[S, 3]`` of every segment of a node grid ``R[nr+1, ns+1, 3]``:
+    its spanwise segments row by row, then its chordwise ones (numpy)."""
+    a = np.concatenate([R[:, :-1].reshape(-1, 3), R[:-1, :].reshape(-1, 3)])
+    b = np.concatenate([R[:, 1:].reshape(-1, 3), R[1:, :].reshape(-1, 3)])
+    return a, b
+
+
+def nearest_segment(points, a, b):
+    """Smallest distance from any of ``points[E, 3]`` to any segment ``a[S] -> b[S]``, and
+    the point's and the segment's index: ``(d, e, s)`` (numpy, a k-d tree on the segment
+    midpoints prunes the pairs: a segment of half-length h whose midpoint lies farther than
+    ``d + h`` cannot be nearer than ``d``)."""
+    from scipy.spatial import cKDTree
+
+    mid = 0.5 * (a + b)
+    half = 0.5 * np.linalg.norm(b - a, axis=-1)
+    hmax = float(half.max()) if half.size else 0.0
+    tree = cKDTree(mid)
+
+    def exact(p, idx):
+        ab = b[idx] - a[idx]
+        t = np.clip(np.sum((p - a[idx]) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-300),
+                    0.0, 1.0)
+        return np.linalg.norm(p - (a[idx] + t[:, None] * ab), axis=-1)
+
+    dm, im = tree.query(points)
+    upper = exact(points, im)  # each point's distance to the segment of its nearest midpoint
+    best = (float(upper.min()), int(np.argmin(upper)), int(im[np.argmin(upper)]))
+    for e in np.flatnonzero(dm - hmax < best[0]):
+        idx = np.asarray(tree.query_ball_point(points[e], best[0] + hmax), dtype=int)
+        if idx.size:
+            d = exact(points[e][None, :], idx)
+            k = int(np.argmin(d))
+            if d[k] < best[0]:
+                best = (float(d[k]), int(e), int(idx[k]))
+    return best

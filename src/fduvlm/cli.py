@@ -60,21 +60,22 @@ def write_outputs(res, out, vtk=True, plots=True):
     return ["results.json"] + names
 
 
-def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False):
+def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False, strict=False):
     """Solve a case file and write results.json, plots and VTK files into ``out_dir``
-    (``quiet``: no messages and no progress line)."""
+    (``quiet``: no messages and no progress line; ``strict``: refuse a prescribed-wake answer
+    whose wake passes within a few core radii of a surface, theory 3.2a)."""
     from .io import progress
 
     before = progress._ENABLED
     if quiet:
         progress.set_enabled(False)
     try:
-        return _run_case_file(path, out_dir, vtk, plots, quiet)
+        return _run_case_file(path, out_dir, vtk, plots, quiet, strict)
     finally:
         progress.set_enabled(before)
 
 
-def _run_case_file(path, out_dir, vtk, plots, quiet):
+def _run_case_file(path, out_dir, vtk, plots, quiet, strict):
     from .api import solve
     from .cases import load_case
 
@@ -99,7 +100,7 @@ def _run_case_file(path, out_dir, vtk, plots, quiet):
 
         ff = optimize_wake(case, meta["wake_shape"], method=meta["optimizer"],
                            maxiter=meta["max_iterations"], reg=meta["regularization"])
-        res = solve(ff.case, meta["name"])
+        res = solve(ff.case, meta["name"], strict=strict)
         res.extra["wake"] = ff.to_dict()
         if not quiet:
             print(f"force-free wake ({ff.method}): objective {ff.objective_initial:.4e} -> "
@@ -117,7 +118,7 @@ def _run_case_file(path, out_dir, vtk, plots, quiet):
                   f"{w['iterations']} iterations ({w['evaluations']} residual evaluations), "
                   f"converged: {w['converged']}")
     else:
-        res = solve(case, meta["name"])
+        res = solve(case, meta["name"], strict=strict)
     out = Path(out_dir)
     res.wall_time_s["total"] = time.perf_counter() - t0
     names = write_outputs(res, out, vtk=vtk, plots=plots)
@@ -164,6 +165,9 @@ def main(argv=None):
                        help="do not draw coefficients.png and circulation.png")
         q.add_argument("-q", "--quiet", action="store_true",
                        help="print nothing but errors (results.json is still written)")
+        q.add_argument("--strict", action="store_true",
+                       help="refuse an answer whose wake passes within 3 core radii of a "
+                            "surface (results.json 'proximity'), instead of warning")
         c = q.add_mutually_exclusive_group()
         c.add_argument("--cache-dir", metavar="DIR", default=None,
                        help="keep compiled programs in DIR (default: $FDUVLM_CACHE_DIR, else "
@@ -186,7 +190,7 @@ def main(argv=None):
             out = args.output or f"{Path(path).stem}_out"
         _set_cache(args)
         run_case_file(path, out, vtk=not args.no_vtk, plots=not args.no_plots,
-                      quiet=args.quiet)
+                      quiet=args.quiet, strict=args.strict)
     except FduvlmInputError as err:
         print(f"fduvlm: error: {err}", file=sys.stderr)
         return 2

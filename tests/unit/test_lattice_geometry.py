@@ -88,6 +88,10 @@ def test_twist_chord_and_dihedral_distributions_at_stations():
     np.testing.assert_allclose(nodes(chord_dist=(1.0, 0.5)), nodes(tip_chord=0.6), atol=1e-15)
     np.testing.assert_allclose(nodes(dihedral_dist=(0.1, 0.1)), nodes(dihedral=0.1), atol=1e-15)
     assert float(f.Wing(**b, chord_dist=[1.0, 0.5]).area) == pytest.approx(0.9 * 6.0, rel=1e-14)
+    w = f.Wing(**b, twist_dist=np.array([0.0, -0.1]), dist_stations=np.array([0.0, 1.0]))
+    assert isinstance(w.twist_dist, tuple) and w.dist_stations == (0.0, 1.0)
+    np.testing.assert_allclose(np.asarray(jax.jit(lambda w: w.nodes())(w)), nodes(twist=-0.1),
+                               atol=1e-15)
     # three stations: through the values at the nodes |eta| = 0, 0.5, 1, a cubic between
     tw = (0.0, 0.05, -0.1)
     X = nodes(twist_dist=tw, dist_stations=(0.0, 0.5, 1.0))

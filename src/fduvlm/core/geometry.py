@@ -152,8 +152,12 @@ class Wing:
 
     def __post_init__(self):
         for k in ("twist_dist", "chord_dist", "dihedral_dist", "dist_stations"):
-            if isinstance(getattr(self, k), list):  # hashable, one pytree structure
-                object.__setattr__(self, k, tuple(getattr(self, k)))
+            v = getattr(self, k)
+            if isinstance(v, list) or (isinstance(v, np.ndarray | jax.Array) and v.ndim == 1):
+                # a tuple: hashable stations, one pytree leaf per value
+                v = tuple(float(x) for x in v) if k == "dist_stations" else tuple(
+                    v[i] for i in range(len(v)))
+                object.__setattr__(self, k, v)
 
     def validate(self):
         """Check every field (span, chords, angles within their limits, panel counts,

@@ -260,12 +260,16 @@ def nearest_segment(points, a, b):
 
     dm, im = tree.query(points)
     upper = exact(points, im)  # each point's distance to the segment of its nearest midpoint
-    best = (float(upper.min()), int(np.argmin(upper)), int(im[np.argmin(upper)]))
-    for e in np.flatnonzero(dm - hmax < best[0]):
-        idx = np.asarray(tree.query_ball_point(points[e], best[0] + hmax), dtype=int)
-        if idx.size:
-            d = exact(points[e][None, :], idx)
-            k = int(np.argmin(d))
-            if d[k] < best[0]:
-                best = (float(d[k]), int(e), int(idx[k]))
-    return best
+    e0 = int(np.argmin(upper))
+    best = float(upper[e0])
+    cand = np.flatnonzero(dm - hmax < best)
+    near = tree.query_ball_point(points[cand], best + hmax)  # all candidates in one call
+    pe = np.repeat(cand, [len(n) for n in near])
+    if pe.size == 0:
+        return best, e0, int(im[e0])
+    ps = np.concatenate([np.asarray(n, dtype=int) for n in near])
+    d = exact(points[pe], ps)
+    k = int(np.argmin(d))
+    if d[k] < best:
+        return float(d[k]), int(pe[k]), int(ps[k])
+    return best, e0, int(im[e0])

@@ -230,9 +230,8 @@ class Wing:
             lo, hi = st[:-1, None], st[1:, None]
             x = (0.5 * (lo + hi) + 0.5 * (hi - lo) * g).ravel()
             wx = (0.5 * (hi - lo) * w).ravel()
-            scale = jnp.asarray(spline_weights(st, x)) @ jnp.stack(
-                [jnp.asarray(c, dtype=float) for c in self.chord_dist])
-            return self.span * jnp.sum(wx * self._planform_chord(x) * scale)
+            return self.span * jnp.sum(wx * self._planform_chord(x)
+                                       * self._dist_at("chord_dist", x))
         if self.planform == "elliptic":
             return jnp.pi / 4.0 * self.span * self.root_chord
         return 0.5 * (self.root_chord + ct) * self.span

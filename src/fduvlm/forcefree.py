@@ -109,11 +109,8 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
     hist = []
     from .io.progress import Progress
 
-    bar = Progress(f"force-free wake ({method}): iteration", total=None)
-    if progress is False:
-        bar.mode = "off"
-    elif progress is True and bar.mode == "log":
-        bar.quiet_below, bar.log_every = 0.0, 0.0
+    bar = Progress(f"force-free wake ({method}): iteration", total=None, show=progress,
+                   log_every=0.0 if progress is True else 10.0)
     t0 = time.perf_counter()
     last = {}  # the optimiser's latest evaluation: x, objective, gradient, means
 

@@ -42,12 +42,16 @@ class Progress:
 
     ``update(step, text)`` reports the step reached and a short status; ``close(text)``
     ends the line. ``quiet_below`` (s): a stage that ends sooner writes nothing in log mode
-    (short solves stay silent)."""
+    (short solves stay silent). ``show`` (a caller's ``progress`` argument): None the
+    default above, False nothing, True also the end line of a short stage in log mode."""
 
-    def __init__(self, label, total=None, stream=None, quiet_below=2.0, log_every=10.0):
+    def __init__(self, label, total=None, stream=None, quiet_below=2.0, log_every=10.0,
+                 show=None):
         self.label, self.total = label, total
         self.stream = sys.stderr if stream is None else stream
-        self.mode = _mode(self.stream)
+        self.mode = "off" if show is False else _mode(self.stream)
+        if show is True and self.mode == "log":  # asked for: the end line however short
+            quiet_below = 0.0
         self.t0 = time.perf_counter()
         self.quiet_below, self.log_every = quiet_below, log_every
         self._last_draw = -1.0

@@ -243,11 +243,7 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
     t_compile += tc
     from ..io.progress import Progress
 
-    bar = Progress("time-marching: period", total=periods, quiet_below=3.0)
-    if progress is False:
-        bar.mode = "off"
-    elif progress is True and bar.mode == "log":
-        bar.quiet_below = 0.0
+    bar = Progress("time-marching: period", total=periods, quiet_below=3.0, show=progress)
     for k in range(periods):
         tb = time.perf_counter()
         carry, out = block(c, lu, carry, k * spp, t_ramp)

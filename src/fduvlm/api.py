@@ -202,6 +202,32 @@ def flags(perf):
     return []
 
 
+REFERENCE_RATIO = 30.0  # a reference chord this many times the lattice's (or 1/that) is flagged
+
+
+def reference_flags(case):
+    """Warnings on a reference that does not fit the lattice (theory 3.2b): a reference chord
+    more than 30 times the lattice's own mean chord or less than 1/30 of it (an area beyond
+    30**2 times the lattice's panel area), most likely a unit slip (mm or inches with the
+    geometry in metres). The reference only scales the coefficients; the lattice and its
+    vortex core (eq. 3.2) do not see it."""
+    from .core.defaults import lattice_area, lattice_chord
+
+    try:
+        own = {"chord": lattice_chord(case.surfaces), "area": lattice_area(case.surfaces)}
+    except Exception:  # a lattice that cannot be measured: nothing to compare with
+        return []
+    out = []
+    for name, p in (("chord", 1), ("area", 2)):
+        ref = float(getattr(case.reference, name))
+        r = ref / own[name]
+        if not REFERENCE_RATIO**-p <= r <= REFERENCE_RATIO**p:
+            out.append(f"reference.{name} = {ref:.4g} is {r:.3g} times the lattice's own "
+                       f"({own[name]:.4g}): a unit slip? The coefficients are scaled by it "
+                       "(the forces are not)")
+    return out
+
+
 def performance(case, mean):
     """Period-mean performance figures (theory eq. 8.8, :func:`~fduvlm.core.loads.
     performance_figures`) where they mean something: for a moving wing the propulsive
@@ -320,7 +346,8 @@ def wake_proximity(case, res):
     """How close the wake comes to the points where the kernel is evaluated (theory 3.2a):
     the smallest distance between any wake filament (the trailing-edge line itself, which is
     bound, left out) and any panel centre (the collocation points' stand-in) or bound segment
-    midpoint (where the loads take their velocity), over every instance; in metres, in core
+    midpoint (where the loads take their velocity; zero-length ones, at a pointed tip, carry
+    none and are left out), over every instance; in metres, in core
     radii, and where. A filament within a few core radii of such a point makes the answer
     depend on the core model and on the wake's exact position."""
     from .core.aic import core_radius_sq
@@ -333,7 +360,9 @@ def wake_proximity(case, res):
         pts, owner = [], []
         for k, R in enumerate(res.bound_nodes):
             a, b = grid_segments(R[i])
-            p = np.concatenate([grid_centroids(R[i]).reshape(-1, 3), 0.5 * (a + b)])
+            seg = np.linalg.norm(b - a, axis=-1) > 1e-9 * np.ptp(R[i].reshape(-1, 3), axis=0).max()
+            # a zero-length bound segment (a pointed tip's chord line) carries no load
+            p = np.concatenate([grid_centroids(R[i]).reshape(-1, 3), 0.5 * (a + b)[seg]])
             pts.append(p)
             owner += [k] * len(p)
         wa, wb, wown = [], [], []
@@ -365,7 +394,7 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
     perf = performance(case, {k: float(v) for k, v in sol.mean.items()})
     if perf:
         extra["performance"] = perf
-    notes = flags(perf)
+    notes = flags(perf) + reference_flags(case)
     if notes:
         import warnings
 

@@ -129,6 +129,15 @@ def check_vector3(name: str, value, nonzero: bool = False):
     return value
 
 
+def check_name(name: str, value):
+    """A surface or case name (it labels results, plots and files): a non-empty string of at
+    most 200 characters."""
+    if not isinstance(value, str) or not value.strip() or len(value) > 200:
+        raise FduvlmInputError(name, value, "must be a non-empty string of at most 200 "
+                               "characters")
+    return value
+
+
 def check_choice(name: str, value, choices: Iterable[str]):
     choices = tuple(choices)
     if value not in choices:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import fduvlm as f
+from fduvlm.api import check_case
 from fduvlm.cases import plunging_wing_case, rotor_case, steady_wing_case
 from fduvlm.core.defaults import surface_reference
 
@@ -111,3 +112,26 @@ def test_distributions_in_case_files():
     assert w.chord_dist == (1.0, 0.9, 0.5) and w.dist_stations == (0.0, 0.4, 1.0)
     assert w.dihedral_dist == pytest.approx((0.0, math.radians(3.0), math.radians(6.0)))
     assert float(case.reference.area) == pytest.approx(float(w.area))
+
+
+def test_vortex_core_follows_the_lattice_not_the_reference():
+    """Theory 3.2 / 8.3a: a reference given in millimetres with the geometry in metres scales
+    the coefficients and nothing else (the core used to be core x reference chord: CL moved
+    from 0.361 to 0.931), and the slip is warned about in the results."""
+    built = steady_wing_case(span=6.0, chord=1.0, alpha=0.08, nc=2, ns=6)
+    assert built.core_length == built.reference.chord == 1.0
+    r = built.reference
+    mm = built.replace(reference=f.Reference(area=r.area * 1e6, chord=r.chord * 1e3,
+                                             span=r.span * 1e3, point=r.point, up=r.up))
+    assert mm.core_length == 1.0
+    a = f.solve(built)
+    with pytest.warns(RuntimeWarning, match="reference.chord = 1000 is 1e\\+03 times"):
+        b = f.solve(mm)
+    np.testing.assert_allclose(b.force, a.force, rtol=1e-12, atol=1e-14)
+    assert b.mean["CL"] * 1e6 == pytest.approx(a.mean["CL"], rel=1e-12)
+    assert any("reference.area" in w for w in b.extra["warnings"])
+    assert "warnings" not in a.extra or not any("reference" in w for w in a.extra["warnings"])
+    # a core given in metres is bounded by the lattice's chord, not the reference's
+    with pytest.raises(f.FduvlmInputError, match="solver.core_radius = 1e-13"):
+        check_case(built.replace(core_radius=1e-13))
+    check_case(mm.replace(core_radius=1e-3))

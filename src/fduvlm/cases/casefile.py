@@ -16,6 +16,7 @@ from ..errors import (
     check_choice,
     check_finite,
     check_int,
+    check_name,
     check_positive,
     check_vector3,
 )
@@ -186,7 +187,7 @@ def _wing(s, where):
         spacing_span=s.get("spacing", "uniform"),
         spacing_chord=s.get("spacing_chordwise", "uniform"),
         planform=s.get("planform", "trapezoid"),
-        name=str(s.get("name", "wing")),
+        name=check_name(f"{where}.name", s.get("name", "wing")),
         twist_dist=_list(s, "twist_dist_deg", where, math.pi / 180.0),
         chord_dist=_list(s, "chord_dist", where),
         dihedral_dist=_list(s, "dihedral_dist_deg", where, math.pi / 180.0),
@@ -199,7 +200,7 @@ def _wing(s, where):
 def parse_case(data: dict):
     """Build a :class:`Case` from a parsed TOML dict; returns ``(case, meta)``."""
     _check_keys(data, TOP_KEYS, "")
-    name = str(data.get("name", "case"))
+    name = check_name("name", data.get("name", "case"))
     flow_t = data.get("flow", {})
     _check_keys(flow_t, FLOW_KEYS, "flow")
     velocity = _vec(flow_t, "velocity", "flow", (1.0, 0.0, 0.0))
@@ -226,6 +227,8 @@ def parse_case(data: dict):
         check_choice(f"{where}.kind", kind, ("wing", "rotor"))
         m = s.get("motion", top_motion)
         mwhere = f"{where}.motion" if "motion" in s else "motion"
+        if not isinstance(m, dict):
+            raise FduvlmInputError(mwhere, m, "must be a TOML table")
         if kind == "wing":
             w = _wing(s, where)
             motion, om = _motion(m, mwhere, "wing", w, w.origin,
@@ -249,7 +252,8 @@ def parse_case(data: dict):
                 math.radians(_num(s, "twist_deg", where, 0.0)), cut,
                 _int(s, "panels_chordwise", where, 2, 1), _int(s, "panels_spanwise", where, 8, 1),
                 hub, motion.axis, _num(s, "tip_chord", where), s.get("spacing", "uniform"),
-                s.get("spacing_chordwise", "uniform"), str(s.get("name", "blade")))
+                s.get("spacing_chordwise", "uniform"),
+                check_name(f"{where}.name", s.get("name", "blade")))
             for sf in surfs:
                 sf.geometry.validate()
             surfaces.extend(surfs)

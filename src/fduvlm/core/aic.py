@@ -173,10 +173,12 @@ def shed_weights(case, times):
 
 def core_radius_sq(case):
     """Vortex core radius squared ``rc^2`` (eq. 3.2): ``core_radius`` if set, else
-    ``core * reference.chord``."""
+    ``core * core_length`` (the lattice's mean chord; the reference chord for a case built
+    from traced surfaces without a ``core_length``)."""
     if case.core_radius > 0:
         return case.core_radius**2
-    return (case.core * case.reference.chord) ** 2
+    length = case.core_length if case.core_length is not None else case.reference.chord
+    return (case.core * length) ** 2
 
 
 def segments(nodes, top: GridTopology):

@@ -35,7 +35,8 @@ from .parallel import map_instances
 FOUR_PI_INV = 1.0 / (4.0 * math.pi)
 _TINY = 1e-30  # m^2 floor inside the square roots: keeps gradients finite at r = 0
 _TINY4 = 1e-60  # m^4 floor of the denominator (zero-length segment at its own point)
-DEFAULT_CORE = 1e-3  # core radius as a fraction of the reference chord
+DEFAULT_CORE = 1e-3  # core radius as a fraction of the lattice's mean chord (eq. 3.2)
+MIN_CORE, MAX_CORE = 1e-6, 0.5  # the allowed range of that fraction
 END_SMOOTHING = 0.1  # end terms smoothed on this fraction of the core radius (eq. 3.1a)
 DEFAULT_BUDGET = 256 * 2**20  # bytes for one chunk's working set
 

@@ -3,6 +3,7 @@ settings. Float fields are differentiable pytree leaves; sizes and options are s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import jax
@@ -13,11 +14,12 @@ from ..errors import (
     _is_traced,
     check_choice,
     check_int,
+    check_name,
     check_positive,
     check_range,
     check_vector3,
 )
-from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE
+from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE, MAX_CORE, MIN_CORE
 from .geometry import pytree
 from .kinematics import Steady
 
@@ -92,6 +94,7 @@ class Surface:
     def validate(self):
         """Check that geometry and motion are fduvlm types and validate both; returns
         self or raises :class:`~fduvlm.FduvlmInputError`."""
+        check_name("surface.name", self.name)
         for attr in ("nodes", "validate"):
             if not callable(getattr(self.geometry, attr, None)):
                 raise FduvlmInputError(f"surface {self.name!r} geometry", self.geometry,
@@ -174,7 +177,10 @@ class Case:
 
     ``omega`` (rad/s) is the fundamental angular frequency, ``harmonics`` N (M = 2N+1
     instances), ``wake_rows`` nw rows shed every ``dt`` seconds. The vortex core radius is
-    ``core_radius`` (m) if > 0, else ``core * reference.chord`` (theory eq. 3.2).
+    ``core_radius`` (m) if > 0, else ``core * core_length`` (theory eq. 3.2), where
+    ``core_length`` (m; left out: the lattice's area-weighted mean chord at t = 0,
+    :func:`~fduvlm.core.defaults.lattice_chord`) ties the core to the lattice, not to a
+    reference the user may give in other units.
     ``wake_shape`` (a :class:`~fduvlm.core.wake.WakeShape`) deforms the prescribed wake
     (theory sec. 13); None is the prescribed wake.
 
@@ -199,6 +205,7 @@ class Case:
     wake_rows: int | None = None
     core: float = DEFAULT_CORE
     core_radius: float = 0.0
+    core_length: float | None = None
     memory_budget: int = DEFAULT_BUDGET
     wake_shape: object = None
     inflow: str = "auto"
@@ -226,18 +233,18 @@ class Case:
             check_int("solver.harmonics", self.harmonics, 0)
             if self.moving:
                 check_positive("motion.omega", self.omega)
+        if self.core_length is None:
+            try:  # traced or not yet valid surfaces: none (the reference chord, or validate()
+                from .defaults import lattice_chord  # names the bad surface)
+
+                c = lattice_chord(self.surfaces)
+            except Exception:
+                c = math.nan
+            if math.isfinite(c) and c > 0:
+                set_(self, "core_length", c)
         try:
             if self.reference is None:
-                from .defaults import rotor_reference, surface_reference
-
-                if self.rotor is not None and hasattr(self.surfaces[0].geometry, "radius"):
-                    g = self.surfaces[0].geometry
-                    ref, _ = rotor_reference(float(g.radius), float(g.chord),
-                                             len(self.surfaces), self.rotor.hub,
-                                             self.rotor.axis, float(g.root_cutout))
-                else:
-                    ref = surface_reference(self.surfaces, self.flow.velocity)
-                set_(self, "reference", ref)
+                set_(self, "reference", self.geometric_reference())
             if self.wake_rows is None:
                 from .defaults import default_wake
 
@@ -262,6 +269,18 @@ class Case:
                 "Case", "a traced or non-numeric input with a default left out",
                 "give reference, dt, wake_rows, inflow and far_rows explicitly when a Case "
                 f"is built from traced values ({type(e).__name__})") from None
+
+    def geometric_reference(self):
+        """The reference quantities of the lattice itself at t = 0 (:mod:`~fduvlm.core.
+        defaults`): a rotor's blade area and chord, else the surfaces' projected area and
+        mean geometric chord. The default ``reference`` and the default ``core_length``."""
+        from .defaults import rotor_reference, surface_reference
+
+        if self.rotor is not None and hasattr(self.surfaces[0].geometry, "radius"):
+            g = self.surfaces[0].geometry
+            return rotor_reference(float(g.radius), float(g.chord), len(self.surfaces),
+                                   self.rotor.hub, self.rotor.axis, float(g.root_cutout))[0]
+        return surface_reference(self.surfaces, self.flow.velocity)
 
     @property
     def n_instances(self):
@@ -298,6 +317,12 @@ class Case:
         if not isinstance(self.surfaces, tuple) or len(self.surfaces) == 0:
             raise FduvlmInputError("surfaces", self.surfaces,
                                    "must be a non-empty tuple of Surface")
+        for fld, cls, opt in (("flow", Flow, False), ("reference", Reference, False),
+                              ("rotor", RotorReference, True)):
+            v = getattr(self, fld)
+            if not (isinstance(v, cls) or (opt and v is None)):
+                raise FduvlmInputError(fld, v, f"must be a fduvlm {cls.__name__}"
+                                       + (" or None" if opt else ""))
         for s in self.surfaces:
             if not isinstance(s, Surface):
                 raise FduvlmInputError("surfaces", s, "each entry must be a fduvlm Surface")
@@ -313,8 +338,21 @@ class Case:
                                    "both out for the default wake)")
         check_positive("wake.dt", self.dt)
         check_positive("vortex core_radius", self.core_radius, allow_zero=True)
-        if not self.core_radius > 0:
-            check_range("solver.core", self.core, 0.0, 0.5, lo_open=True)  # of the chord
+        if self.core_length is not None:
+            check_positive("core_length", self.core_length)
+        if not self.core_radius > 0:  # of the lattice chord: below 1e-6 round-off rules
+            check_range("solver.core", self.core, MIN_CORE, MAX_CORE)
+        elif self.core_length is not None and not _is_traced(self.core_radius) \
+                and not _is_traced(self.core_length):
+            c = float(self.core_length)
+            if not MIN_CORE * c <= float(self.core_radius) <= MAX_CORE * c:
+                raise FduvlmInputError(
+                    "solver.core_radius", self.core_radius,
+                    f"must lie in [{MIN_CORE * c:.3g}, {MAX_CORE * c:.3g}] m: {MIN_CORE:g} to "
+                    f"{MAX_CORE:g} of the lattice's mean chord {c:.4g} m (a smaller core is "
+                    "lost in round-off, a larger one smears the lattice; a unit slip?)")
+        if self.far_rows is not None:
+            check_int("wake.far_rows", self.far_rows, 0)
         check_size(self.surfaces, self.harmonics, self.n_wake_rows)
         check_int("memory_budget", self.memory_budget, 2**20)
         from .parallel import check_devices

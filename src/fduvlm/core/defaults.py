@@ -73,6 +73,36 @@ def surface_reference(surfaces, velocity, up=(0.0, 0.0, 1.0)):
                      point=tuple(float(x) for x in point), up=tuple(float(x) for x in up))
 
 
+def _strips(surfaces):
+    """Every spanwise strip of every surface at t = 0: its panel area and its leading-to-
+    trailing-edge distance (the mean of its two edges), as two flat arrays."""
+    areas, chords = [], []
+    for s in surfaces:
+        X = np.asarray(s.geometry.nodes(), dtype=float)
+        d1 = X[1:, 1:] - X[:-1, :-1]
+        d2 = X[:-1, 1:] - X[1:, :-1]
+        areas.append(np.linalg.norm(np.cross(d1, d2), axis=-1).sum(axis=0) / 2.0)  # [ns]
+        edge = np.linalg.norm(X[-1] - X[0], axis=-1)  # [ns+1]
+        chords.append(0.5 * (edge[1:] + edge[:-1]))
+    return np.concatenate(areas), np.concatenate(chords)
+
+
+def lattice_chord(surfaces):
+    """The lattice's area-weighted mean chord at t = 0 (m; theory eq. 3.2), the length the
+    default vortex core is a fraction of: ``sum_j A_j c_j / sum_j A_j`` over every spanwise
+    strip j of every surface (area ``A_j``, leading-to-trailing-edge distance ``c_j``), the
+    mean aerodynamic chord of a planar wing. It depends on the nodes only: not on the
+    reference, the frame or the way the geometry is described (a :class:`Wing` and the same
+    nodes as a mesh agree)."""
+    a, c = _strips(surfaces)
+    return float(np.sum(a * c) / np.sum(a))
+
+
+def lattice_area(surfaces):
+    """The lattice's panel area at t = 0 (m^2; every surface, not projected: eq. 3.2b)."""
+    return float(np.sum(_strips(surfaces)[0]))
+
+
 def surfaces_size(surfaces):
     """Largest extent of the lattice (m) and the chord of the first surface (m)."""
     P = np.concatenate([np.asarray(s.geometry.nodes(), dtype=float).reshape(-1, 3)

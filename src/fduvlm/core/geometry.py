@@ -18,12 +18,15 @@ import numpy as np
 
 from ..errors import (
     FduvlmInputError,
+    _is_traced,
     check_angle,
     check_choice,
     check_finite,
     check_int,
+    check_name,
     check_positive,
     check_range,
+    check_scalar,
     check_vector3,
 )
 
@@ -163,6 +166,7 @@ class Wing:
         """Check every field (span, chords, angles within their limits, panel counts,
         spacings, planform, distributions); returns self or raises
         :class:`~fduvlm.FduvlmInputError`."""
+        check_name("surface.name", self.name)
         check_positive("surface.span", self.span)
         check_positive("surface.chord", self.root_chord)
         if self.tip_chord is not None:
@@ -337,7 +341,9 @@ class RotorBlade:
     def validate(self):
         """Check every field (radius, chords, cutout, pitch and twist within 70 deg,
         panel counts, spacings); returns self or raises :class:`~fduvlm.FduvlmInputError`."""
+        check_name("surface.name", self.name)
         check_positive("surface.radius", self.radius)
+        check_scalar("surface.azimuth", self.azimuth)
         check_positive("surface.chord", self.chord)
         if self.tip_chord is not None:
             check_positive("surface.tip_chord", self.tip_chord, allow_zero=True)
@@ -419,7 +425,21 @@ class MeshGeometry:
         return cls(jnp.asarray(arr), arr.shape[0] - 1, arr.shape[1] - 1, name)
 
     def validate(self):
-        """Nothing beyond :meth:`from_array`'s checks; returns self."""
+        """Check the name, the panel counts and that ``points`` is a finite numeric array of
+        shape ``[nc+1, ns+1, 3]`` (what :meth:`from_array` builds); returns self."""
+        check_name("surface.name", self.name)
+        check_int("mesh nc", self.nc, 1)
+        check_int("mesh ns", self.ns, 1)
+        if _is_traced(self.points):
+            shape = tuple(self.points.shape)
+        else:
+            check_finite("mesh points", self.points)
+            shape = np.shape(self.points)
+        if shape != (self.nc + 1, self.ns + 1, 3):
+            raise FduvlmInputError(
+                "mesh points", f"array of shape {shape}",
+                f"must have shape [nc+1, ns+1, 3] = [{self.nc + 1}, {self.ns + 1}, 3] (build "
+                "the mesh with MeshGeometry.from_array)")
         return self
 
     def span_fractions(self):

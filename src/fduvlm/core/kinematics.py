@@ -141,6 +141,11 @@ class Compose:
 
     def validate(self):
         """Validate every composed motion; returns self."""
+        if not isinstance(self.motions, tuple | list) or not self.motions or not all(
+                callable(getattr(m, "apply", None)) and callable(getattr(m, "validate", None))
+                for m in self.motions):
+            raise FduvlmInputError("motion.motions", self.motions,
+                                   "must be a non-empty tuple of motions (Plunge, Pitch, ...)")
         for m in self.motions:
             m.validate()
         return self
@@ -195,6 +200,10 @@ class Sampled:
     def validate(self):
         """Check that ``samples`` has shape ``[2N+1, nc+1, ns+1, 3]`` and is finite; returns
         self or raises :class:`~fduvlm.FduvlmInputError`."""
+        if isinstance(self.N, bool) or not isinstance(self.N, int | np.integer) or self.N < 0:
+            raise FduvlmInputError("motion.N", self.N, "must be an integer >= 0 (the harmonics "
+                                   "the samples are given for)")
+        check_finite("motion.samples", self.samples)
         s = np.asarray(self.samples)
         if s.ndim != 4 or s.shape[0] != harmonic.n_instances(self.N) or s.shape[3] != 3:
             raise FduvlmInputError(

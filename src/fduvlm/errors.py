@@ -7,15 +7,59 @@ from collections.abc import Iterable
 
 import numpy as np
 
+# The checks name an input by its case-file key; the Python names of the same input, added to
+# the message so that a user of either finds their own (issue 13: the caller's terms).
+_W, _B = "Wing", "RotorBlade"
+PYTHON_NAMES = {
+    "surface.name": "Surface.name, Wing.name, RotorBlade.name, MeshGeometry.name",
+    "surface.span": f"{_W}.span", "surface.chord": f"{_W}.root_chord, {_B}.chord",
+    "surface.tip_chord": f"{_W}.tip_chord, {_B}.tip_chord", "surface.sweep": f"{_W}.sweep",
+    "surface.dihedral": f"{_W}.dihedral", "surface.twist": f"{_W}.twist, {_B}.twist",
+    "surface.incidence": f"{_W}.incidence", "surface.origin": f"{_W}.origin",
+    "surface.panels_chordwise": f"{_W}.nc, {_B}.nc", "surface.panels_spanwise":
+    f"{_W}.ns, {_B}.ns", "surface.spacing": f"{_W}.spacing_span, {_B}.spacing_span",
+    "surface.spacing_chordwise": f"{_W}.spacing_chord, {_B}.spacing_chord",
+    "surface.planform": f"{_W}.planform", "surface.twist_dist": f"{_W}.twist_dist",
+    "surface.chord_dist": f"{_W}.chord_dist", "surface.dihedral_dist": f"{_W}.dihedral_dist",
+    "surface.dist_stations": f"{_W}.dist_stations", "surface.radius": f"{_B}.radius",
+    "surface.root_cutout": f"{_B}.root_cutout", "surface.pitch": f"{_B}.pitch",
+    "surface.pitch_axis": f"{_B}.pitch_axis", "surface.hub": f"{_B}.hub",
+    "surface.axis": f"{_B}.axis", "surface.azimuth": f"{_B}.azimuth",
+    "mesh points": "MeshGeometry.points", "mesh nc": "MeshGeometry.nc",
+    "mesh ns": "MeshGeometry.ns", "flow.velocity": "Flow.velocity",
+    "flow.density": "Flow.density", "reference.area": "Reference.area",
+    "reference.chord": "Reference.chord", "reference.span": "Reference.span",
+    "reference.point": "Reference.point", "reference.up": "Reference.up",
+    "rotor.radius": "RotorReference.radius", "rotor.hub": "RotorReference.hub",
+    "rotor.axis": "RotorReference.axis", "motion.omega": "Case.omega", "omega": "Case.omega",
+    "surface.geometry": "Surface.geometry", "surface.motion": "Surface.motion",
+    "solver.harmonics": "Case.harmonics", "wake.rows": "Case.wake_rows", "wake.dt": "Case.dt",
+    "solver.core": "Case.core", "solver.core_radius": "Case.core_radius",
+    "core_length": "Case.core_length", "memory_budget": "Case.memory_budget",
+    "solver.devices": "Case.devices", "wake.inflow": "Case.inflow",
+    "wake.far_rows": "Case.far_rows", "wake.far_step": "Case.far_step",
+    "wake_shape": "Case.wake_shape", "surfaces": "Case.surfaces", "flow": "Case.flow",
+    "reference": "Case.reference", "rotor": "Case.rotor",
+    "motion.amplitude": "Plunge.amplitude, Pitch.amplitude",
+    "motion.direction": "Plunge.direction", "motion.phase": "Plunge.phase, Pitch.phase",
+    "motion.pivot": "Pitch.pivot", "motion.axis": "Pitch.axis, Rotation.axis",
+    "motion.mean": "Pitch.mean", "motion.hub": "Rotation.hub",
+    "motion.motions": "Compose.motions", "motion.samples": "Sampled.samples",
+    "motion.N": "Sampled.N", "motion.fn": "UserMotion.fn",
+}
+
 
 class FduvlmInputError(ValueError):
-    """A user input is invalid. The message names the argument, the value and the fix."""
+    """A user input is invalid. The message names the argument (by its case-file key, with
+    its Python names where they differ: :data:`PYTHON_NAMES`), the value and the fix."""
 
     def __init__(self, name: str, value, allowed: str):
         self.name = name
         self.value = value
         self.allowed = allowed
-        super().__init__(f"invalid {name} = {value!r}: {allowed}")
+        py = PYTHON_NAMES.get(name.split("[")[0].split(" (")[0])
+        tail = f" [Python: {py}]" if py else ""
+        super().__init__(f"invalid {name} = {value!r}: {allowed}{tail}")
 
 
 def _is_traced(x) -> bool:

@@ -119,6 +119,8 @@ def test_constructor_argument_of_the_wrong_kind_is_refused(cls_name, name):
         check_case(_build_bad(cls_name, name))
     msg = str(e.value)
     assert "invalid" in msg and repr(value) in msg, msg
+    # named in the caller's terms: the Python argument itself, not only its case-file key
+    assert f"{cls_name}.{name}" in msg, msg
 
 
 # ---- case-file keys: every key of the reader's tables -------------------------------------

@@ -67,7 +67,7 @@ API_CASES = [
     ("surface.span = '4.0': must be a number", lambda: wing_case(wing=f.Wing(span="4.0"))),
     ("surface.span = array([4.]): must be a single number",
      lambda: wing_case(wing=f.Wing(span=np.array([4.0])))),
-    ("motion = 'plunge': must be a motion", lambda: wing_case(motion="plunge")),
+    ("surface.motion = 'plunge': must be a motion", lambda: wing_case(motion="plunge")),
     ("flow.velocity = ['1', '0', '0']", lambda: wing_case(flow=f.Flow(["1", "0", "0"]))),
     ("flow.velocity = (1e+300, 0.0, 0.0)", lambda: wing_case(flow=f.Flow((1e300, 0.0, 0.0)))),
     ("surface.incidence = 1.5707963267948966: is 90 deg",

@@ -97,12 +97,13 @@ class Surface:
         check_name("surface.name", self.name)
         for attr in ("nodes", "validate"):
             if not callable(getattr(self.geometry, attr, None)):
-                raise FduvlmInputError(f"surface {self.name!r} geometry", self.geometry,
-                                       "must be a Wing, RotorBlade or MeshGeometry")
+                raise FduvlmInputError("surface.geometry", self.geometry,
+                                       f"must be a Wing, RotorBlade or MeshGeometry (surface "
+                                       f"{self.name!r})")
             if not callable(getattr(self.motion, "apply" if attr == "nodes" else attr, None)):
-                raise FduvlmInputError(f"surface {self.name!r} motion", self.motion,
+                raise FduvlmInputError("surface.motion", self.motion,
                                        "must be a motion (Steady, Plunge, Pitch, Rotation, "
-                                       "Compose, Sampled, UserMotion)")
+                                       f"Compose, Sampled, UserMotion; surface {self.name!r})")
         self.geometry.validate()
         self.motion.validate()
         return self
@@ -337,7 +338,7 @@ class Case:
             raise FduvlmInputError("wake.dt", None, "must be given with wake_rows (or leave "
                                    "both out for the default wake)")
         check_positive("wake.dt", self.dt)
-        check_positive("vortex core_radius", self.core_radius, allow_zero=True)
+        check_positive("solver.core_radius", self.core_radius, allow_zero=True)
         if self.core_length is not None:
             check_positive("core_length", self.core_length)
         if not self.core_radius > 0:  # of the lattice chord: below 1e-6 round-off rules

@@ -194,6 +194,14 @@ def main(argv=None):
     except FduvlmInputError as err:
         print(f"fduvlm: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # Ctrl-C: leave at once. Tearing the interpreter down while XLA's threads still run
+        # ended the process with SIGSEGV in 3 of 5 tries; the outputs are written into a
+        # temporary directory that was removed on the way here, and moved in only whole.
+        print("fduvlm: interrupted; the output directory holds no file of this run unless "
+              "its results.json is new", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(130)
     return 0
 
 

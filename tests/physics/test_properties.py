@@ -58,6 +58,17 @@ def _solve(case):
         return f.solve(case)
 
 
+# Smoothness: the fourth difference of five samples h apart is h^4 f'''' for a smooth f (here
+# ~1e-8 f'''' at h = 0.01), while their spread is ~4 h f'; a jump or a kink (the edgewise rotor
+# of issue 16 went from CT -0.27 to -120 within 0.003 in advance ratio) makes it of the order
+# of the spread itself.
+SMOOTH = 1e-5
+
+
+def _fourth_difference(y):
+    return float(y[0] - 4 * y[1] + 6 * y[2] - 4 * y[3] + y[4])
+
+
 def _finite(r):
     for k, v in r.mean.items():
         assert math.isfinite(v), k
@@ -119,8 +130,7 @@ def test_a_wing_moved_as_a_whole_gives_the_same_coefficients(p, angles, shift):
 @given(wings)
 def test_steady_lift_is_smooth_in_incidence(p):
     """Five incidences 0.01 rad apart: where the wake stays clear of the wing (theory 3.2a),
-    CL follows a quadratic in the incidence to 1e-7 of its range (a rough function, like the
-    edgewise rotor of issue 16, does not)."""
+    the fourth difference of CL is below 1e-5 of its spread (see SMOOTH)."""
     h = 0.01
     al = p["incidence"] + h * np.arange(-2, 3)
     cl = []
@@ -129,8 +139,7 @@ def test_steady_lift_is_smooth_in_incidence(p):
         assume(not r.extra["proximity"]["flagged"])
         cl.append(r.mean["CL"])
     cl = np.asarray(cl)
-    fit = np.polyval(np.polyfit(al, cl, 2), al)
-    assert np.abs(fit - cl).max() <= 1e-7 * (np.ptp(cl) + 1e-6)
+    assert abs(_fourth_difference(cl)) <= SMOOTH * np.ptp(cl)
     assert np.all(np.diff(cl) > 0)  # lift grows with incidence in the linear range
 
 
@@ -182,7 +191,7 @@ def _rotor(p, blades, **over):
 def test_climbing_rotors_are_finite_with_equal_blades_and_smooth_in_pitch(p, blades):
     """A rotor in axial climb (N = 0: steady in its rotating frame, eq. 15.8): finite, every
     blade carries the same circulation, the thrust and power are positive, and where the wake
-    proximity is clean CT follows a quadratic in the collective to 1e-6 of its range."""
+    proximity is clean CT is smooth in the collective (fourth difference, see SMOOTH)."""
     pitches = p["pitch"] + 0.01 * np.arange(-2, 3)
     ct = []
     for th in pitches:
@@ -196,6 +205,5 @@ def test_climbing_rotors_are_finite_with_equal_blades_and_smooth_in_pitch(p, bla
     ct = np.asarray(ct)
     assume(np.all(ct > 0))  # a high climb ratio at low pitch can windmill
     assert r.mean["CP"] > 0
-    fit = np.polyval(np.polyfit(pitches, ct, 2), pitches)
-    assert np.abs(fit - ct).max() <= 1e-6 * np.ptp(ct)
+    assert abs(_fourth_difference(ct)) <= SMOOTH * np.ptp(ct)
     assert np.all(np.diff(ct) > 0)  # more collective, more thrust

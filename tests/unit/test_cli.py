@@ -155,3 +155,51 @@ def test_quiet_prints_nothing_even_with_a_live_progress_line(tmp_path, capsys, m
                  "--no-cache"]) == 0
     err = capsys.readouterr().err
     assert "compiling" in err and "\r" in err
+
+
+def test_ctrl_c_exits_cleanly_and_leaves_no_partial_output(tmp_path):
+    """SIGINT while compiling: exit status 130 with one line saying so, no traceback, and no
+    file of the run (nor its temporary directory) in the output's parent (issue 16)."""
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "o"
+    env = dict(os.environ, FDUVLM_PROGRESS="0")
+    p = subprocess.Popen([sys.executable, "-m", "fduvlm.cli", "example", "rotor", "--no-cache",
+                          "-o", str(out)], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                         env=env, text=True)
+    line = p.stderr.readline()  # printed when the solve starts compiling
+    assert "compiling and solving" in line, line
+    time.sleep(1.0)
+    p.send_signal(signal.SIGINT)
+    err = p.stderr.read()
+    assert p.wait(timeout=120) == 130, err
+    assert "fduvlm: interrupted" in err and "Traceback" not in err, err
+    assert [x.name for x in tmp_path.iterdir()] in ([], ["o"])
+    assert not (out / "results.json").exists()
+
+
+def test_disk_full_while_writing_is_reported_and_leaves_the_old_run(tmp_path, monkeypatch,
+                                                                   capsys):
+    """ENOSPC in the middle of writing: exit 2 with the reason, the earlier run's files in
+    place untouched, no temporary directory left (issue 16)."""
+    import errno
+    import os
+
+    import fduvlm.io as fio
+
+    out = tmp_path / "o"
+    assert main(["example", "steady_wing", "-o", str(out), "--no-vtk", "--no-plots"]) == 0
+    before = (out / "results.json").read_bytes()
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(fio, "write_results", full)
+    capsys.readouterr()
+    assert main(["example", "steady_wing", "-o", str(out), "--no-vtk", "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "nothing of this run was left" in err, err
+    assert (out / "results.json").read_bytes() == before
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["o"]

@@ -133,9 +133,19 @@ def test_free_wake_plunging_wing_stays_finite_over_ten_periods():
     mr = march(case, periods=10, wake="free", progress=False)
     assert np.all(np.isfinite(mr.wake_nodes)) and np.all(np.isfinite(mr.force))
     pres = march(case, periods=10, wake="prescribed", progress=False)
-    # the free wake has moved away from the prescribed sheet, but not wildly
+    from fduvlm.core.loads import coefficients
+
+    cl = np.asarray(coefficients(case, mr.force, mr.moment, mr.power)["CL"]).reshape(10, -1)
+    clp = np.asarray(coefficients(case, pres.force, pres.moment, pres.power)["CL"])
+    clp = clp.reshape(10, -1)
+    # periodic after ten periods (measured 3e-9 between the last two)
+    assert np.abs(cl[-1] - cl[-2]).max() < 1e-6 * np.ptp(cl[-1])
+    # the free wake moved (its sheet rolls up: 2.3 m at most after ten periods) and changed
+    # the lift of this small plunge (h = c/4) a little, not wildly (measured 0.33%)
     d = np.abs(mr.wake_nodes[-1] - pres.wake_nodes[-1]).max()
-    assert 1e-4 < d < 4.0
+    assert 0.1 < d < 4.0
+    diff = np.abs(cl[-1] - clp[-1]).max() / np.abs(clp[-1]).max()
+    assert 1e-4 < diff < 0.02
 
 
 def test_marching_bad_inputs():

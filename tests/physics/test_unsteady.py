@@ -13,6 +13,7 @@ from fduvlm.analytic import (
     plunge_lift_amplitude,
 )
 from fduvlm.cases import plunging_wing_case, rotor_case
+from fduvlm.core import harmonic
 
 
 def _cl_hat(sol):
@@ -108,4 +109,13 @@ def test_edgewise_rotor_has_periodic_thrust_variation():
     s = jax.jit(f.solve_case)(case)
     four = np.asarray(s.fourier["CT"])
     assert float(s.mean["CT"]) > 0
-    assert np.hypot(four[1], four[2]) > 1e-3 * abs(four[0])  # 1/rev from the advancing side
+    # quasi-steady strip theory, uniform pitch, no inflow: thrust ~ int_x0^1 (x + mu sin psi)^2
+    # dx, so the 1/rev amplitude over the mean is mu (1 - x0^2) / ((1 - x0^3)/3 + mu^2 (1 - x0)/2)
+    mu, x0 = 0.2, 0.2
+    strip = mu * (1 - x0**2) / ((1 - x0**3) / 3 + mu**2 * (1 - x0) / 2)  # 0.554
+    assert np.hypot(four[1], four[2]) / four[0] == pytest.approx(strip, rel=0.1)  # 0.540
+    # and the thrust peaks on the advancing side (the blade, along +x at t = 0, turns about +z
+    # into the freestream +x at azimuth 90 deg)
+    t = np.linspace(0.0, 2 * math.pi / 20.0, 361)[:-1]
+    psi = np.degrees(20.0 * t[np.argmax(harmonic.evaluate(four, t, 2, 20.0))])
+    assert 60.0 < psi < 120.0  # 91 deg

@@ -54,8 +54,12 @@ def test_run_writes_results_plots_and_vtk(tmp_path, capsys):
     assert len(r["circulation"]["trailing_edge"][0]) == 4
     assert set(r["wall_time_s"]) == {"total", "compile", "solve"}
     assert r["wall_time_s"]["total"] >= r["wall_time_s"]["compile"] >= 0
-    assert (out / "coefficients.png").stat().st_size > 1000
-    assert (out / "circulation.png").stat().st_size > 1000
+    from matplotlib.image import imread
+
+    for name in ("coefficients.png", "circulation.png"):  # a drawn picture, not a blank one
+        img = imread(out / name)
+        assert img.shape[0] > 300 and img.shape[1] > 600
+        assert (img[..., :3] < 0.5).mean() > 0.005, name  # lines, text and marks on white
     assert len(list((out / "vtk").glob("bound_*.vtu"))) == 5
     assert len(list((out / "vtk").glob("wake_*.vtu"))) == 5
     import meshio
@@ -203,3 +207,41 @@ def test_disk_full_while_writing_is_reported_and_leaves_the_old_run(tmp_path, mo
     assert "No space left on device" in err and "nothing of this run was left" in err, err
     assert (out / "results.json").read_bytes() == before
     assert sorted(x.name for x in tmp_path.iterdir()) == ["o"]
+
+
+def test_plots_draw_the_series_the_instances_and_the_circulation(tmp_path, monkeypatch,
+                                                                small_plunge):
+    """What the pictures hold, not their byte size: each coefficient panel draws the Fourier
+    series over one period and the instance values; the circulation map shows each surface's
+    bound circulation at t = 0 against the spanwise coordinate in metres, and the trailing-edge
+    circulation at every instance."""
+    import numpy as np
+
+    import fduvlm.io.plots as plots
+    from fduvlm import solve
+
+    res = solve(small_plunge)
+    figs = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path, dpi=120: figs.append(fig) or path)
+    plots.plot_coefficients(res, tmp_path / "c.png")
+    plots.plot_circulation(res, tmp_path / "g.png")
+    coef, circ = figs
+    T = res.period
+    for ax, n in zip(coef.axes, ("CL", "CD", "Cm", "CPin"), strict=True):
+        assert ax.get_ylabel() == n
+        series, inst = ax.lines[0], ax.lines[1]
+        t = np.asarray(series.get_xdata()) * T
+        np.testing.assert_allclose(series.get_ydata(), res.coefficient(n, t), rtol=1e-12,
+                                   atol=1e-15)
+        np.testing.assert_allclose(inst.get_ydata(), res.coefficients[n], rtol=1e-12)
+    mesh = circ.axes[0].collections[0]
+    np.testing.assert_allclose(np.asarray(mesh.get_array()).reshape(res.surface_gamma[0][0].shape),
+                               res.surface_gamma[0][0], rtol=1e-12)
+    assert circ.axes[0].get_xlabel() == "y (m)"
+    lines = [a for a in circ.axes if a.get_ylabel() == "Gamma_TE (m^2/s)"][0].lines
+    assert len(lines) == len(res.time)
+    for i, ln in enumerate(lines):
+        np.testing.assert_allclose(ln.get_ydata(), res.gamma_te[i], rtol=1e-12)
+        y = np.asarray(ln.get_xdata())  # strip centres in metres over the 3 m span
+        assert np.all(np.diff(y) > 0) and -1.5 < y[0] < -1.0 and 1.0 < y[-1] < 1.5
+        np.testing.assert_allclose(y, -y[::-1], atol=1e-12)

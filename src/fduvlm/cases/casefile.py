@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.biot_savart import PRECISIONS
 from ..core.case import Case, Flow, Reference, Surface
 from ..core.geometry import Wing
 from ..core.kinematics import Pitch, Plunge, Rotation, Steady, plunge_pitch
@@ -50,7 +51,7 @@ FORCE_FREE_KEYS = {"frame", "families", "control_points", "control_points_span",
 # the periodic free wake of the frequency method (theory sec. 14)
 FREE_KEYS = {"solver", "tolerance", "max_iterations", "far_rows"}
 SOLVER_KEYS = {"method", "harmonics", "core", "core_radius", "memory_budget_mb", "periods",
-               "ramp_periods", "devices"}
+               "ramp_periods", "devices", "precision"}
 REFERENCE_KEYS = {"area", "chord", "span", "point", "up"}
 
 
@@ -342,10 +343,12 @@ def parse_case(data: dict):
     budget = _num(solver, "memory_budget_mb", "solver", 256.0)
     check_positive("solver.memory_budget_mb", budget)
     devices = _int(solver, "devices", "solver", None, 1)  # None: automatic (theory 16.1)
+    precision = solver.get("precision", "float64")
+    check_choice("solver.precision", precision, PRECISIONS)
     case = Case(tuple(surfaces), flow, ref, rotor_ref, omega=omega, dt=dt, harmonics=harmonics,
                 wake_rows=rows, core=core, core_radius=core_radius,
                 memory_budget=int(max(budget, 1.0) * 2**20), inflow=inflow,
-                far_rows=model_far, far_step=far_step, devices=devices)
+                far_rows=model_far, far_step=far_step, devices=devices, precision=precision)
     case.validate()
     meta = {"name": name, "method": method, "wake_model": model, "periods": periods,
             "ramp_periods": ramp, "keep_all": keep_all}

@@ -197,7 +197,7 @@ def lattice_velocity(case, top: Topology, points, bound_nodes, wake_nodes, G, Gw
         points, jnp.concatenate([ab, aw], ax), jnp.concatenate([bb, bw], ax),
         jnp.concatenate([top.bound.segment_strengths(G), top.wake.segment_strengths(Gw)], -1),
         core_radius_sq(case), budget=case.memory_budget,
-        devices=case.devices)
+        devices=case.devices, precision=case.precision)
 
 
 def influence(case, top: Topology, geo, wnodes, W):
@@ -209,14 +209,15 @@ def influence(case, top: Topology, geo, wnodes, W):
     aw, bw = segments(wnodes, top.wake)
     A = ring_normalwash(geo["colloc"], geo["normal"], ab, bb, rc2,
                         top.bound.rings_from_segments, budget=case.memory_budget,
-                        devices=case.devices)
+                        devices=case.devices, precision=case.precision)
 
     def fold(r, W_i):  # [c, nw*nte] (row-interleaved) -> [c, M, nte]
         return jnp.einsum("pjt,jm->pmt", r.reshape(r.shape[0], nw, nte), W_i)
 
     C = ring_normalwash(geo["colloc"], geo["normal"], aw, bw, rc2,
                         top.wake.rings_from_segments, post=fold, post_args=(W,),
-                        budget=case.memory_budget, devices=case.devices)
+                        budget=case.memory_budget, devices=case.devices,
+                        precision=case.precision)
     return A, C
 
 

@@ -121,9 +121,24 @@ def segment_table(a, b, rc2):
     return jnp.stack([a[:, 0], a[:, 1], a[:, 2], r0[:, 0], r0[:, 1], r0[:, 2], l2])
 
 
-def _chunk_kernel(p, table, rc2):
-    """``f, cx, cy, cz`` of shape ``[c, S]`` for points ``p[c, 3]`` and a segment table."""
-    return _components(p[:, 0:1], p[:, 1:2], p[:, 2:3], *table, END_SMOOTHING**2 * rc2 + _TINY)
+PRECISIONS = ("float64", "float32")  # the kernel's arithmetic (eq. 3.6); the solve is float64
+_TINY4_32 = 1e-36  # the denominator floor where 1e-60 would underflow (float32)
+
+
+def _chunk_kernel(p, table, rc2, precision="float64"):
+    """``f, cx, cy, cz`` of shape ``[c, S]`` for points ``p[c, 3]`` and a segment table.
+    ``precision = "float32"`` (theory eq. 3.6): ``r1 = p - a`` is formed in float64 and only
+    then rounded, so that a point on a segment's own line (a bound segment's midpoint in the
+    loads) stays on it and its self-induction stays zero; the rest of the kernel runs in
+    float32 and the caller reduces to float64."""
+    e2 = END_SMOOTHING**2 * rc2 + _TINY
+    if precision == "float32":
+        f32 = jnp.float32
+        r1 = [(p[:, k:k + 1] - table[k]).astype(f32) for k in range(3)]
+        zero = jnp.zeros((), f32)
+        rest = table[3:].astype(f32).at[3].max(_TINY4_32)  # r0 (3) and l2, floored
+        return _components(*r1, zero, zero, zero, *rest, jnp.asarray(e2, f32))
+    return _components(p[:, 0:1], p[:, 1:2], p[:, 2:3], *table, e2)
 
 
 def segment_kernel(p, a, b, rc2):
@@ -203,21 +218,24 @@ def _batched(points, *seg):
     return False, points, seg
 
 
-def induced_velocity(points, a, b, gamma, rc2, budget: int = DEFAULT_BUDGET, devices=1):
+def induced_velocity(points, a, b, gamma, rc2, budget: int = DEFAULT_BUDGET, devices=1,
+                     precision="float64"):
     """Velocity at points of segments ``a -> b`` with strengths ``gamma`` (eq. 3.1).
 
     Shapes: ``points[P, 3], a, b [S, 3], gamma[S]`` or, for M instances at once,
     ``points[M, P, 3], a, b [M, S, 3], gamma[M, S]``. Returns ``[(M,) P, 3]``. Never
-    materialises more than one chunk of the interaction array.
+    materialises more than one chunk of the interaction array. ``precision``: the kernel's
+    arithmetic, :data:`PRECISIONS` (eq. 3.6).
     """
     single, points, (a, b, gamma) = _batched(points, a, b, gamma)
     table = jax.vmap(lambda a_, b_: segment_table(a_, b_, rc2))(a, b)
 
     def chunk(pts, inst):
         (p,), (tab, g) = pts, inst
-        f, cx, cy, cz = _chunk_kernel(p, tab, rc2)
-        f = f * g
-        return jnp.stack([jnp.sum(f * cx, 1), jnp.sum(f * cy, 1), jnp.sum(f * cz, 1)], -1)
+        f, cx, cy, cz = _chunk_kernel(p, tab, rc2, precision)
+        f = f * g.astype(f.dtype)
+        out = jnp.stack([jnp.sum(f * cx, 1), jnp.sum(f * cy, 1), jnp.sum(f * cz, 1)], -1)
+        return out.astype(p.dtype)
 
     out = map_points(chunk, (points,), (table, gamma), budget, a.shape[1], devices=devices)
     return out[0] if single else out
@@ -234,7 +252,7 @@ def gather_rings(ring_seg, ring_sign):
 
 
 def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
-                    budget: int = DEFAULT_BUDGET, devices=1):
+                    budget: int = DEFAULT_BUDGET, devices=1, precision="float64"):
     """Normal velocity per unit ring circulation ``[(M,) P, R]`` (or ``post`` of it).
 
     Each unique segment is evaluated once; ``rings(w[c, S]) -> [c, R]`` assembles the ring
@@ -249,9 +267,10 @@ def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
 
     def chunk(pts, inst):
         (p, n), (tab, *pargs) = pts, inst
-        f, cx, cy, cz = _chunk_kernel(p, tab, rc2)
-        w = f * (cx * n[:, 0:1] + cy * n[:, 1:2] + cz * n[:, 2:3])  # [c, S]
-        r = rings(w)  # [c, R]
+        f, cx, cy, cz = _chunk_kernel(p, tab, rc2, precision)
+        n = n.astype(f.dtype)
+        w = (f * (cx * n[:, 0:1] + cy * n[:, 1:2] + cz * n[:, 2:3])).astype(p.dtype)  # [c, S]
+        r = rings(w)  # [c, R]: assembled in float64 (in float32 the ring sums lose a digit)
         return r if post is None else post(r, *pargs)
 
     out = map_points(chunk, (points, normals), (table,) + tuple(post_args), budget, a.shape[1],

@@ -19,7 +19,7 @@ from ..errors import (
     check_range,
     check_vector3,
 )
-from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE, MAX_CORE, MIN_CORE
+from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE, MAX_CORE, MIN_CORE, PRECISIONS
 from .geometry import pytree
 from .kinematics import Steady
 
@@ -170,8 +170,8 @@ class RotorReference:
         return self
 
 
-@pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "inflow",
-              "wake_model", "far_rows", "far_step", "devices"))
+@pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "precision",
+              "inflow", "wake_model", "far_rows", "far_step", "devices"))
 @dataclass(frozen=True)
 class Case:
     """A periodic UVLM case.
@@ -193,7 +193,9 @@ class Case:
     the model it resolved to. ``far_rows`` rows of far wake, ``far_step`` steps apart, follow
     the ``wake_rows`` rows of an inflow model (None: 10 revolutions, eq. 15.6). ``devices``:
     how many devices the instances are sharded over (theory sec. 16; None: all that help,
-    1: one device).
+    1: one device). ``precision`` is the Biot-Savart kernel's arithmetic, "float64" (default)
+    or "float32" (theory eq. 3.6: about 1e-7 relative in the influences, faster; the solve,
+    the loads and everything else stay float64).
     """
 
     surfaces: tuple
@@ -208,6 +210,7 @@ class Case:
     core_radius: float = 0.0
     core_length: float | None = None
     memory_budget: int = DEFAULT_BUDGET
+    precision: str = "float64"
     wake_shape: object = None
     inflow: str = "auto"
     wake_model: str | None = None
@@ -356,6 +359,7 @@ class Case:
             check_int("wake.far_rows", self.far_rows, 0)
         check_size(self.surfaces, self.harmonics, self.n_wake_rows)
         check_int("memory_budget", self.memory_budget, 2**20)
+        check_choice("solver.precision", self.precision, PRECISIONS)
         from .parallel import check_devices
 
         check_devices(self.devices)

@@ -99,12 +99,14 @@ def _step_fn(case, top, free, lu, t_ramp):
         aw, bw = segments(wn, top.wake)
         gw_flat = gw.reshape(-1)
         gsw = top.wake.segment_strengths(gw_flat)
-        v_w = induced_velocity(geo["colloc"], aw, bw, gsw, rc2, budget=case.memory_budget)
+        v_w = induced_velocity(geo["colloc"], aw, bw, gsw, rc2, budget=case.memory_budget,
+                               precision=case.precision)
         vin = ramp * v_inf
         b = -jnp.sum((vin - geo_dot["colloc"] + v_w) * geo["normal"], axis=-1)
         if lu is None:
             A = ring_normalwash(geo["colloc"], geo["normal"], ab, bb, rc2,
-                                top.bound.rings_from_segments, budget=case.memory_budget)
+                                top.bound.rings_from_segments, budget=case.memory_budget,
+                                precision=case.precision)
             G = jnp.linalg.solve(A, b)
         else:
             G = lu_solve(lu, b)
@@ -154,7 +156,8 @@ def _rigid_lu(c):
     geo = bound_state(c, 0.0)
     ab, bb = segments(geo["nodes"], top.bound)
     A = ring_normalwash(geo["colloc"], geo["normal"], ab, bb, core_radius_sq(c),
-                        top.bound.rings_from_segments, budget=c.memory_budget)
+                        top.bound.rings_from_segments, budget=c.memory_budget,
+                        precision=c.precision)
     return lu_factor(A)
 
 

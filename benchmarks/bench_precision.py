@@ -50,7 +50,8 @@ def main():
               " of the largest")
     leaves64 = jax.tree_util.tree_flatten_with_path(out["float64"][1])[0]
     leaves32 = jax.tree_util.tree_leaves(out["float32"][1])
-    rows = [(jax.tree_util.keystr(k), np.ravel(np.asarray(a, float)), np.ravel(np.asarray(b, float)))
+    rows = [(jax.tree_util.keystr(k), np.ravel(np.asarray(a, float)),
+             np.ravel(np.asarray(b, float)))
             for (k, a), b in zip(leaves64, leaves32, strict=True)
             if np.issubdtype(np.asarray(a).dtype, np.floating)]
     scale = max(np.abs(a).max() for _, a, _ in rows)

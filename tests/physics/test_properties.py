@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import fduvlm as f
@@ -33,6 +33,12 @@ wings = st.fixed_dictionaries({
     "twist": st.floats(-0.08, 0.08), "speed": st.floats(5.0, 60.0),
     "density": st.floats(0.4, 1.3),
 })
+
+
+# a wing at zero lift (no incidence, twist or camber): every load is round-off, which the
+# tolerances must measure against the flow's own scales, not against the loads
+ZERO_LIFT = {"span": 2.0, "root_chord": 1.0, "taper": 1.0, "sweep": 0.0, "dihedral": 0.125,
+             "incidence": 0.0, "twist": 0.0, "speed": 5.0, "density": 1.0}
 
 
 def _wing(p, **over):
@@ -77,13 +83,15 @@ def _finite(r):
 
 @SETTINGS
 @given(wings)
+@example(ZERO_LIFT)
 def test_steady_wings_are_finite_and_mirror_symmetric(p):
     r = _solve(_steady(p))
     _finite(r)
     scale = abs(r.mean["CL"]) + abs(r.mean["CD"]) + 1e-3
     assert abs(r.mean["CY"]) <= 1e-10 * scale
     G = np.asarray(r.surface_gamma[0])[0]  # [nc, ns] at the one instance
-    np.testing.assert_allclose(G, G[:, ::-1], rtol=0, atol=1e-10 * np.abs(G).max())
+    # against the flow's own circulation scale V c (a wing at zero lift has round-off only)
+    np.testing.assert_allclose(G, G[:, ::-1], rtol=0, atol=1e-10 * p["speed"] * p["root_chord"])
     # sideslip to either side: the same lift and drag, opposite side force
     beta = 0.1
     v = p["speed"] * np.array([math.cos(beta), math.sin(beta), 0.0])
@@ -105,6 +113,7 @@ def _rotation(angles):
 @SETTINGS
 @given(wings, st.tuples(*[st.floats(-math.pi, math.pi)] * 3),
        st.tuples(*[st.floats(-50.0, 50.0)] * 3))
+@example(ZERO_LIFT, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
 def test_a_wing_moved_as_a_whole_gives_the_same_coefficients(p, angles, shift):
     """Rotate and translate the lattice, the freestream and the reference together (the
     rotated wing given as a user mesh): every wind-axis coefficient is unchanged."""
@@ -123,7 +132,8 @@ def test_a_wing_moved_as_a_whole_gives_the_same_coefficients(p, angles, shift):
     scale = abs(a.mean["CL"]) + 1e-3
     for k in ("CL", "CD", "CY", "Cm"):
         assert b.mean[k] == pytest.approx(a.mean[k], abs=1e-9 * scale), k
-    np.testing.assert_allclose(b.force[0], R @ a.force[0], atol=1e-9 * np.abs(a.force).max())
+    qS = 0.5 * p["density"] * p["speed"] ** 2 * ref.area  # the force scale (zero lift: round-off)
+    np.testing.assert_allclose(b.force[0], R @ a.force[0], rtol=0, atol=1e-9 * qS)
 
 
 @SETTINGS
@@ -166,7 +176,7 @@ def test_plunging_wings_are_finite_and_mirror_symmetric(p):
     cl = np.abs(r.coefficients["CL"]).max() + 1e-6
     assert np.abs(r.coefficients["CY"]).max() <= 1e-10 * cl
     G = np.asarray(r.surface_gamma[0])
-    np.testing.assert_allclose(G, G[..., ::-1], rtol=0, atol=1e-10 * np.abs(G).max())
+    np.testing.assert_allclose(G, G[..., ::-1], rtol=0, atol=1e-10 * p["speed"] * c)
     assert r.mean["CPin"] > 0  # a plunging wing takes power from its motion
 
 
@@ -198,8 +208,9 @@ def test_climbing_rotors_are_finite_with_equal_blades_and_smooth_in_pitch(p, bla
         r = _solve(_rotor(p, blades, pitch=float(th)))
         _finite(r)
         G = [np.asarray(g) for g in r.surface_gamma]
-        for g in G[1:]:
-            np.testing.assert_allclose(g, G[0], rtol=0, atol=1e-9 * np.abs(G[0]).max())
+        for g in G[1:]:  # against the tip speed x chord
+            np.testing.assert_allclose(g, G[0], rtol=0,
+                                       atol=1e-9 * 20.0 * p["radius"] ** 2 * p["chord_ratio"])
         assume(not r.extra["proximity"]["flagged"])
         ct.append(r.mean["CT"])
     ct = np.asarray(ct)

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.biot_savart import PRECISIONS
 from ..core.case import Case, Flow, Reference, Surface
 from ..core.geometry import Wing
 from ..core.kinematics import Pitch, Plunge, Rotation, Steady, plunge_pitch
@@ -343,8 +342,7 @@ def parse_case(data: dict):
     budget = _num(solver, "memory_budget_mb", "solver", 256.0)
     check_positive("solver.memory_budget_mb", budget)
     devices = _int(solver, "devices", "solver", None, 1)  # None: automatic (theory 16.1)
-    precision = solver.get("precision", "float64")
-    check_choice("solver.precision", precision, PRECISIONS)
+    precision = solver.get("precision", "float64")  # checked by case.validate() below
     case = Case(tuple(surfaces), flow, ref, rotor_ref, omega=omega, dt=dt, harmonics=harmonics,
                 wake_rows=rows, core=core, core_radius=core_radius,
                 memory_budget=int(max(budget, 1.0) * 2**20), inflow=inflow,

@@ -277,7 +277,8 @@ class Case:
     def geometric_reference(self):
         """The reference quantities of the lattice itself at t = 0 (:mod:`~fduvlm.core.
         defaults`): a rotor's blade area and chord, else the surfaces' projected area and
-        mean geometric chord. The default ``reference`` and the default ``core_length``."""
+        mean geometric chord: the default ``reference`` (the default ``core_length`` is
+        :func:`~fduvlm.core.defaults.lattice_chord`, which does not depend on the frame)."""
         from .defaults import rotor_reference, surface_reference
 
         if self.rotor is not None and hasattr(self.surfaces[0].geometry, "radius"):

@@ -141,14 +141,24 @@ def _step(obj, part):
     return v, sel
 
 
+def _through(obj):
+    """The whole geometry of a mirror-symmetric case's half (theory sec. 3.7): a path such
+    as ``surfaces[0].geometry.twist`` names the same leaf with or without symmetry."""
+    from .core.geometry import MirrorHalf
+
+    return obj.full if isinstance(obj, MirrorHalf) else obj
+
+
 def _get(obj, parts):
     if not parts:
         return obj
-    v, sel = _step(obj, parts[0])
+    v, sel = _step(_through(obj), parts[0])
     return _get(v if sel is None else v[sel[0]], parts[1:])
 
 
 def _set(obj, parts, value):
+    if _through(obj) is not obj:
+        return dataclasses.replace(obj, full=_set(obj.full, parts, value))
     (attr, _), rest = parts[0], parts[1:]
     v, sel = _step(obj, parts[0])
     if sel is None:
@@ -166,7 +176,7 @@ def value_of(case, param: Parameter):
     if v is None:
         raise FduvlmInputError(f"parameter {param.name!r}", param.path,
                                "a path to a float leaf of the case (this one is None)")
-    owner = _get(case, parts[:-1])
+    owner = _through(_get(case, parts[:-1]))
     if parts[-1][0] in getattr(type(owner), "_static_fields", ()) or isinstance(v, bool | str):
         raise FduvlmInputError(f"parameter {param.name!r}", param.path,
                                "a path to a float leaf of the case (sizes, counts and options "

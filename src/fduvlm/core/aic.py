@@ -185,39 +185,77 @@ def segments(nodes, top: GridTopology):
     return nodes[..., top.seg_a, :], nodes[..., top.seg_b, :]
 
 
+MIRROR = np.array([1.0, -1.0, 1.0])  # the reflection R about the plane y = 0 (eq. 3.7)
+
+
+def _with_images(case, points, *vectors):
+    """``(k, points, vectors)``: for a mirror-symmetric case (theory sec. 3.7) the points
+    ``[(M,) Q, 3]`` followed by their images ``R p`` (and each vector ``v`` by ``R v``) on the
+    point axis, ``k = Q``; otherwise unchanged, ``k = None``."""
+    if case.symmetry != "xz":
+        return None, points, vectors
+    ax = points.ndim - 2
+    m = jnp.asarray(MIRROR, dtype=points.dtype)
+    return (points.shape[ax], jnp.concatenate([points, points * m], ax),
+            tuple(jnp.concatenate([v, v * m], ax) for v in vectors))
+
+
+def segment_velocity(case, points, a, b, gamma):
+    """Velocity at ``points[(M,) Q, 3]`` of segments ``a -> b`` of strengths ``gamma`` with the
+    case's core, budget, devices and kernel precision (eq. 3.1); a mirror-symmetric case adds
+    their mirror image, ``v(p) + R v(R p)`` (eq. 3.7)."""
+    k, pts, _ = _with_images(case, points)
+    v = induced_velocity(pts, a, b, gamma, core_radius_sq(case), budget=case.memory_budget,
+                         devices=case.devices, precision=case.precision)
+    if k is None:
+        return v
+    ax = points.ndim - 2
+    lo, hi = jnp.split(v, [k], axis=ax)
+    return lo + hi * jnp.asarray(MIRROR, dtype=v.dtype)
+
+
+def normalwash(case, points, normals, a, b, rings, post=None, post_args=()):
+    """:func:`~fduvlm.core.biot_savart.ring_normalwash` with the case's core, budget,
+    devices and kernel precision; a mirror-symmetric case adds the image lattice's normal
+    wash, ``n . R v(R p) = (R n) . v(R p)`` (eq. 3.7): the points and normals are mirrored,
+    not the segments, and ``post`` (linear) may fold before the halves are summed."""
+    k, pts, (nrm,) = _with_images(case, points, normals)
+    w = ring_normalwash(pts, nrm, a, b, core_radius_sq(case), rings, post=post,
+                        post_args=post_args, budget=case.memory_budget, devices=case.devices,
+                        precision=case.precision)
+    if k is None:
+        return w
+    lo, hi = jnp.split(w, [k], axis=points.ndim - 2)
+    return lo + hi
+
+
 def lattice_velocity(case, top: Topology, points, bound_nodes, wake_nodes, G, Gw):
-    """Velocity induced by the whole lattice (bound and wake rings, eq. 3.1-3.4) at
-    ``points[(M,) Q, 3]``; ``G[(M,) P]`` bound and ``Gw[(M,) nw*nte]`` wake ring circulations
-    (row-interleaved). The one place where loads, the force-free residual and the free wake
-    of the marching twin evaluate induced velocities."""
+    """Velocity induced by the whole lattice (bound and wake rings, eq. 3.1-3.4, with the
+    mirror image of a symmetric case, eq. 3.7) at ``points[(M,) Q, 3]``; ``G[(M,) P]`` bound
+    and ``Gw[(M,) nw*nte]`` wake ring circulations (row-interleaved). The one place where
+    loads, the force-free residual and the free wake of the marching twin evaluate induced
+    velocities."""
     ab, bb = segments(bound_nodes, top.bound)
     aw, bw = segments(wake_nodes, top.wake)
     ax = ab.ndim - 2
-    return induced_velocity(
-        points, jnp.concatenate([ab, aw], ax), jnp.concatenate([bb, bw], ax),
-        jnp.concatenate([top.bound.segment_strengths(G), top.wake.segment_strengths(Gw)], -1),
-        core_radius_sq(case), budget=case.memory_budget,
-        devices=case.devices, precision=case.precision)
+    return segment_velocity(
+        case, points, jnp.concatenate([ab, aw], ax), jnp.concatenate([bb, bw], ax),
+        jnp.concatenate([top.bound.segment_strengths(G), top.wake.segment_strengths(Gw)], -1))
 
 
 def influence(case, top: Topology, geo, wnodes, W):
     """Bound AIC ``A[M, P, P]`` and folded wake influence ``C[M, P, M, nte]`` (eq. 7.1-7.2),
-    all instances in one chunked map."""
+    all instances in one chunked map (with the mirror image of a symmetric case, eq. 3.7)."""
     nte, nw = top.nte, top.nw
-    rc2 = core_radius_sq(case)
     ab, bb = segments(geo["nodes"], top.bound)
     aw, bw = segments(wnodes, top.wake)
-    A = ring_normalwash(geo["colloc"], geo["normal"], ab, bb, rc2,
-                        top.bound.rings_from_segments, budget=case.memory_budget,
-                        devices=case.devices, precision=case.precision)
+    A = normalwash(case, geo["colloc"], geo["normal"], ab, bb, top.bound.rings_from_segments)
 
     def fold(r, W_i):  # [c, nw*nte] (row-interleaved) -> [c, M, nte]
         return jnp.einsum("pjt,jm->pmt", r.reshape(r.shape[0], nw, nte), W_i)
 
-    C = ring_normalwash(geo["colloc"], geo["normal"], aw, bw, rc2,
-                        top.wake.rings_from_segments, post=fold, post_args=(W,),
-                        budget=case.memory_budget, devices=case.devices,
-                        precision=case.precision)
+    C = normalwash(case, geo["colloc"], geo["normal"], aw, bw, top.wake.rings_from_segments,
+                   post=fold, post_args=(W,))
     return A, C
 
 

@@ -20,7 +20,7 @@ from ..errors import (
     check_vector3,
 )
 from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE, MAX_CORE, MIN_CORE, PRECISIONS
-from .geometry import pytree
+from .geometry import MirrorHalf, check_mirrored, pytree
 from .kinematics import Steady
 
 MAX_SPEED = 1e4  # m/s: far beyond incompressible flow, below any overflow of dt or rows
@@ -88,8 +88,14 @@ class Surface:
         return fr() if callable(fr) else np.full(self.ns, 0.5)
 
     def nodes_at(self, t, omega):
-        """Panel nodes ``[nc+1, ns+1, 3]`` at time ``t``."""
-        return self.motion.apply(self.geometry.nodes(), t, omega)
+        """Panel nodes ``[nc+1, ns+1, 3]`` at time ``t``. The half of a mirror-symmetric
+        case (a :class:`~fduvlm.core.geometry.MirrorHalf`) is cut from the whole geometry
+        after its motion, so that any motion (a sampled or user one too) sees the nodes it
+        was written for."""
+        g = self.geometry
+        if isinstance(g, MirrorHalf):
+            return g.cut(self.motion.apply(g.full.nodes(), t, omega))
+        return self.motion.apply(g.nodes(), t, omega)
 
     def validate(self):
         """Check that geometry and motion are fduvlm types and validate both; returns
@@ -170,8 +176,11 @@ class RotorReference:
         return self
 
 
+SYMMETRIES = ("none", "xz")  # xz: mirror symmetry about the plane y = 0 (theory sec. 3.7)
+
+
 @pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "precision",
-              "inflow", "wake_model", "far_rows", "far_step", "devices"))
+              "inflow", "wake_model", "far_rows", "far_step", "devices", "symmetry"))
 @dataclass(frozen=True)
 class Case:
     """A periodic UVLM case.
@@ -195,7 +204,13 @@ class Case:
     how many devices the instances are sharded over (theory sec. 16; None: all that help,
     1: one device). ``precision`` is the Biot-Savart kernel's arithmetic, "float64" (default)
     or "float32" (theory eq. 3.6: about 1e-7 relative in the influences, faster; the solve,
-    the loads and everything else stay float64).
+    the loads and everything else stay float64). ``symmetry = "xz"`` solves a case that is
+    symmetric about the plane ``y = 0`` (every surface, its motion and the flow) on the
+    ``y >= 0`` half of its lattice with the other half as its mirror image (theory sec. 3.7):
+    the same answer as the whole lattice, with half the unknowns and half the interactions.
+    The surfaces are given whole; the case keeps their halves
+    (:class:`~fduvlm.core.geometry.MirrorHalf`; the circulations, nodes and wakes of a
+    solution are those of the half) and its reference is that of the whole lattice.
     """
 
     surfaces: tuple
@@ -217,6 +232,7 @@ class Case:
     far_rows: int | None = None
     far_step: int = 3
     devices: int | None = None
+    symmetry: str = "none"
 
     def __post_init__(self):
         if not (isinstance(self.surfaces, tuple) and self.surfaces
@@ -273,6 +289,26 @@ class Case:
                 "Case", "a traced or non-numeric input with a default left out",
                 "give reference, dt, wake_rows, inflow and far_rows explicitly when a Case "
                 f"is built from traced values ({type(e).__name__})") from None
+        self._halve()
+
+    def _halve(self):
+        """Keep the ``y >= 0`` halves of the surfaces of a mirror-symmetric case (after the
+        defaults above were found from the whole lattice), the whole surfaces otherwise."""
+        sym = self.symmetry == "xz"
+        out = []
+        for s in self.surfaces:
+            half = isinstance(s.geometry, MirrorHalf)
+            if sym and not half:
+                s = replace(s, geometry=MirrorHalf.of(s.geometry))
+            elif half and not sym:
+                s = replace(s, geometry=s.geometry.full)
+            out.append(s)
+        object.__setattr__(self, "surfaces", tuple(out))
+
+    def whole_surfaces(self):
+        """The surfaces as given, whole (a mirror-symmetric case keeps their halves)."""
+        return tuple(replace(s, geometry=s.geometry.full)
+                     if isinstance(s.geometry, MirrorHalf) else s for s in self.surfaces)
 
     def geometric_reference(self):
         """The reference quantities of the lattice itself at t = 0 (:mod:`~fduvlm.core.
@@ -328,6 +364,9 @@ class Case:
             if not (isinstance(v, cls) or (opt and v is None)):
                 raise FduvlmInputError(fld, v, f"must be a fduvlm {cls.__name__}"
                                        + (" or None" if opt else ""))
+        if self.symmetry == "xz" and self.rotor is not None:  # before the halves' checks
+            raise FduvlmInputError("solver.symmetry", self.symmetry,
+                                   "is for wings: a rotor is not mirror-symmetric (use 'none')")
         for s in self.surfaces:
             if not isinstance(s, Surface):
                 raise FduvlmInputError("surfaces", s, "each entry must be a fduvlm Surface")
@@ -361,6 +400,9 @@ class Case:
         check_size(self.surfaces, self.harmonics, self.n_wake_rows)
         check_int("memory_budget", self.memory_budget, 2**20)
         check_choice("solver.precision", self.precision, PRECISIONS)
+        check_choice("solver.symmetry", self.symmetry, SYMMETRIES)
+        if self.symmetry == "xz":
+            self._check_mirror()
         from .parallel import check_devices
 
         check_devices(self.devices)
@@ -413,6 +455,29 @@ class Case:
                 raise FduvlmInputError("flow.velocity", self.flow.velocity,
                                        "a case with no motion needs a non-zero freestream")
         return self
+
+    def _check_mirror(self):
+        """A mirror-symmetric case (theory sec. 3.7) must be symmetric about ``y = 0``: no
+        rotor (refused first, in :meth:`validate`), no sideslip (``v_y = 0``) and, at the 2N+1 instances and between them, every
+        surface's moving lattice its own mirror image (an even number of spanwise panels is
+        checked by :meth:`MirrorHalf.validate`)."""
+        leaves = jax.tree_util.tree_leaves([self.flow.velocity, self.omega,
+                                            self.whole_surfaces()])
+        if any(_is_traced(x) for x in leaves):
+            return  # checked where the case entered with values
+        v = np.asarray(self.flow.velocity, dtype=float)
+        if abs(v[1]) > 1e-12 * max(1.0, float(np.linalg.norm(v))):
+            raise FduvlmInputError(
+                "solver.symmetry", self.symmetry,
+                f"needs a freestream in the plane y = 0 (flow.velocity = {tuple(v.tolist())} "
+                "has sideslip; use 'none')")
+        M = max(2 * int(self.harmonics) + 1, 5)
+        T = 2.0 * np.pi / float(self.omega)
+        times = (np.arange(2 * M) / (2 * M) * T) if self.moving else np.zeros(1)
+        for s in self.whole_surfaces():
+            for t in times:
+                X = np.asarray(s.motion.apply(s.geometry.nodes(), float(t), self.omega))
+                check_mirrored(X, f"surface {s.name!r} at t = {t:.4g} s (its motion)")
 
     def steady_in_rotor_frame(self, traced_ok=False):
         """True for a rotor whose every surface turns (only) about the rotor axis through

@@ -450,3 +450,95 @@ class MeshGeometry:
     def nodes(self):
         """The given panel corner nodes ``[nc+1, ns+1, 3]``."""
         return self.points
+
+
+SYMMETRY_TOL = 1e-9  # relative to the lattice's extent: a node and its mirror image agree
+
+
+@pytree(meta=("upper",))
+@dataclass(frozen=True)
+class MirrorHalf:
+    """The ``y >= 0`` half of a geometry symmetric about the plane ``y = 0`` (theory sec.
+    3.7): what a mirror-symmetric case (``Case.symmetry = "xz"``) solves; the other half is
+    its mirror image. ``full`` is the whole geometry as the user gave it (an even number of
+    spanwise panels, its middle node line on the plane); ``upper``: the solved half is the
+    nodes ``j >= ns/2`` (True: j runs toward +y) or ``j <= ns/2``. Built by the case, not by
+    users (:class:`~fduvlm.core.case.Case` wraps and unwraps its surfaces)."""
+
+    full: object = None
+    upper: bool = True
+
+    @classmethod
+    def of(cls, geometry):
+        """Wrap ``geometry`` (its half with ``y >= 0``, found from its nodes where they are
+        concrete; j toward +y where they are traced)."""
+        upper = True
+        try:
+            X = np.asarray(geometry.nodes(), dtype=float)
+            upper = bool(X[0, -1, 1] >= X[0, 0, 1])
+        except Exception:  # traced nodes: a Wing's j runs toward +y
+            pass
+        return cls(geometry, upper)
+
+    @property
+    def nc(self):
+        """Chordwise panels (those of the full geometry)."""
+        return self.full.nc
+
+    @property
+    def ns(self):
+        """Spanwise panels of the half: half those of the full geometry."""
+        return self.full.ns // 2
+
+    @property
+    def name(self):
+        """The full geometry's name."""
+        return self.full.name
+
+    def cut(self, X):
+        """The solved half ``[..., nc+1, ns/2+1, 3]`` of full-lattice nodes ``X[..., nc+1,
+        ns+1, 3]`` (positions at any time: the motion is applied to the whole geometry)."""
+        h = self.full.ns // 2
+        return X[..., :, h:, :] if self.upper else X[..., :, :h + 1, :]
+
+    def nodes(self):
+        """Panel corner nodes of the half ``[nc+1, ns/2+1, 3]`` at t = 0."""
+        return self.cut(self.full.nodes())
+
+    def span_fractions(self):
+        """The full geometry's collocation fractions (eq. 4.7a) of the half's panels."""
+        fr = getattr(self.full, "span_fractions", None)
+        f = np.asarray(fr() if callable(fr) else np.full(self.full.ns, 0.5))
+        h = self.full.ns // 2
+        return f[h:] if self.upper else f[:h]
+
+    def validate(self):
+        """Validate the full geometry, then check that it can be halved: an even number of
+        spanwise panels, every node mirrored by another about ``y = 0`` and the middle node
+        line on the plane (to 1e-9 of the lattice's extent); returns self."""
+        self.full.validate()
+        ns = self.full.ns
+        if ns % 2:
+            raise FduvlmInputError(
+                "solver.symmetry", "xz", f"needs an even number of spanwise panels on every "
+                f"surface (surface {self.name!r} has {ns}): the plane y = 0 must be a node line")
+        X = self.full.nodes()
+        if _is_traced(X):
+            return self
+        check_mirrored(np.asarray(X, dtype=float), f"surface {self.name!r}")
+        return self
+
+
+def check_mirrored(X, what):
+    """Refuse nodes ``X[nc+1, ns+1, 3]`` that are not symmetric about ``y = 0`` (each node
+    the mirror of node ``ns - j``, the middle line on the plane; :data:`SYMMETRY_TOL` of the
+    extent): the mirror-symmetric solve would be silently wrong."""
+    ext = max(float(np.max(np.ptp(X.reshape(-1, 3), axis=0))), 1e-300)
+    img = X[:, ::-1] * np.array([1.0, -1.0, 1.0])
+    err = float(np.max(np.abs(X - img)))
+    if err > SYMMETRY_TOL * ext:
+        raise FduvlmInputError(
+            "solver.symmetry", "xz",
+            f"{what} is not symmetric about the plane y = 0: a node lies {err:.3g} m from the "
+            "mirror image of its partner (give the whole, symmetric lattice centred on y = 0 "
+            "in symmetric motion and flow, or symmetry = 'none')")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .aic import lattice_velocity, ring_centroids, segments
+from .aic import MIRROR, lattice_velocity, ring_centroids, segments
 from .geometry import rotor_frame
 
 
@@ -26,7 +26,8 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     ``P = -sum_seg F_seg . xdot(mid) - sum_ring F_ring . xdot(centroid)``.
 
     G[M, P], Gw[M, nw*nte] (wake ring circulation, global wake order), Gdot[M, P].
-    Returns (force[M, 3], moment[M, 3], power[M]).
+    Returns (force[M, 3], moment[M, 3], power[M]): of the whole lattice (a mirror-symmetric
+    case adds its image half, :func:`mirror_loads`).
     """
     rho = case.flow.density
     v_inf = jnp.asarray(case.flow.velocity, dtype=float)
@@ -45,7 +46,19 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
         jnp.cross(geo["centroid"] - ref, f_ring), axis=1)
     power = -(jnp.sum(f_seg * mid_dot, axis=(1, 2))
               + jnp.sum(f_ring * ring_centroids(top, geo_dot["nodes"]), axis=(1, 2)))
+    if case.symmetry == "xz":
+        return mirror_loads(force, moment, power, ref)
     return force, moment, power
+
+
+def mirror_loads(force, moment, power, ref):
+    """Loads of the whole lattice of a mirror-symmetric case from those of its half (eq.
+    3.7c): the image carries ``R F``; its moment about ``ref`` is ``-R (M + (ref - R ref) x
+    F)`` (a position and a force mirror as vectors, a moment as a pseudovector, det R = -1);
+    its power equals the half's."""
+    m = jnp.asarray(MIRROR, dtype=force.dtype)
+    image_m = -m * (moment + jnp.cross(ref - ref * m, force))
+    return force + force * m, moment + image_m, 2.0 * power
 
 
 def reference_speed(case):

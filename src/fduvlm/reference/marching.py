@@ -35,13 +35,13 @@ from ..core.aic import (
     bound_state,
     bound_states,
     case_topology,
-    core_radius_sq,
     join_grids,
     lattice_velocity,
+    normalwash,
+    segment_velocity,
     segments,
     wake_grids,
 )
-from ..core.biot_savart import induced_velocity, ring_normalwash
 from ..core.case import Flow
 from ..core.kinematics import Compose, Pitch, Plunge, Rotation, Steady, positions_and_velocities
 from ..core.loads import coefficients, forces_and_moments
@@ -76,7 +76,6 @@ def _ramp(t, t_ramp):
 def _step_fn(case, top, free, lu, t_ramp):
     """One time step; ``carry = (wake_nodes[Nw,3], wake_gamma[nw, nte], G_prev, G_prev2)``."""
     v_inf = jnp.asarray(case.flow.velocity, dtype=float)
-    rc2 = core_radius_sq(case)
     dt = case.dt
     te = jnp.asarray(top.te)
 
@@ -99,14 +98,12 @@ def _step_fn(case, top, free, lu, t_ramp):
         aw, bw = segments(wn, top.wake)
         gw_flat = gw.reshape(-1)
         gsw = top.wake.segment_strengths(gw_flat)
-        v_w = induced_velocity(geo["colloc"], aw, bw, gsw, rc2, budget=case.memory_budget,
-                               precision=case.precision)
+        v_w = segment_velocity(case, geo["colloc"], aw, bw, gsw)
         vin = ramp * v_inf
         b = -jnp.sum((vin - geo_dot["colloc"] + v_w) * geo["normal"], axis=-1)
         if lu is None:
-            A = ring_normalwash(geo["colloc"], geo["normal"], ab, bb, rc2,
-                                top.bound.rings_from_segments, budget=case.memory_budget,
-                                precision=case.precision)
+            A = normalwash(case, geo["colloc"], geo["normal"], ab, bb,
+                           top.bound.rings_from_segments)
             G = jnp.linalg.solve(A, b)
         else:
             G = lu_solve(lu, b)
@@ -155,9 +152,7 @@ def _rigid_lu(c):
     top = case_topology(c)
     geo = bound_state(c, 0.0)
     ab, bb = segments(geo["nodes"], top.bound)
-    A = ring_normalwash(geo["colloc"], geo["normal"], ab, bb, core_radius_sq(c),
-                        top.bound.rings_from_segments, budget=c.memory_budget,
-                        precision=c.precision)
+    A = normalwash(c, geo["colloc"], geo["normal"], ab, bb, top.bound.rings_from_segments)
     return lu_factor(A)
 
 

@@ -1,0 +1,167 @@
+"""Mirror symmetry (theory eq. 3.7): the y >= 0 half with its image equals the whole lattice."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import fduvlm as f
+from fduvlm import parameters as P
+from fduvlm.cases import plunging_wing_case, rotor_case
+from fduvlm.core.geometry import MirrorHalf
+from fduvlm.core.residual import wake_residual
+from fduvlm.reference import march
+
+SOLVE = jax.jit(f.solve_case)
+
+
+def _right(a, nc, ns):
+    """The y >= 0 half of whole-lattice ring values ``a[..., nc*ns]``."""
+    return np.asarray(a).reshape(a.shape[:-1] + (nc, ns))[..., ns // 2:]
+
+
+def _assert_same(whole, half, rtol=1e-12):
+    for k in whole.coefficients:
+        w, h = np.asarray(whole.coefficients[k]), np.asarray(half.coefficients[k])
+        scale = max(np.abs(np.asarray(whole.coefficients["CL"])).max(), 1e-3)
+        np.testing.assert_allclose(h, w, rtol=0, atol=rtol * scale, err_msg=k)
+    # forces to rtol of the largest force, moments to rtol of that force times the lattice's
+    # extent (the whole lattice's own round-off yaw moment is 2e-12 of its pitching moment)
+    F = np.abs(np.asarray(whole.force)).max()
+    extent = np.ptp(np.asarray(whole.bound_nodes).reshape(-1, 3), axis=0).max()
+    for k, scale in (("force", F), ("moment", F * extent)):
+        w, h = np.asarray(getattr(whole, k)), np.asarray(getattr(half, k))
+        np.testing.assert_allclose(h, w, rtol=0, atol=rtol * scale, err_msg=k)
+
+
+def test_steady_swept_twisted_wing_half_equals_whole():
+    w = f.Wing(span=6.0, root_chord=1.2, tip_chord=0.6, sweep=0.35, dihedral=0.12,
+               twist=-0.06, incidence=0.08, nc=3, ns=10, spacing_span="cosine")
+    whole = f.Case((f.Surface(w),), f.Flow((10.0, 0.0, 0.7), 1.2))
+    half = f.Case((f.Surface(w),), f.Flow((10.0, 0.0, 0.7), 1.2), symmetry="xz")
+    assert isinstance(half.surfaces[0].geometry, MirrorHalf)
+    assert half.surfaces[0].ns == 5
+    # defaults come from the whole lattice: the same reference, core, wake
+    assert half.reference == whole.reference
+    assert half.core_length == pytest.approx(whole.core_length, rel=1e-15)
+    assert (half.dt, half.wake_rows) == (whole.dt, whole.wake_rows)
+    sw, sh = SOLVE(whole.validate()), SOLVE(half.validate())
+    _assert_same(sw, sh)
+    assert abs(float(sh.mean["CY"])) == 0.0  # the image cancels the side force exactly
+    np.testing.assert_allclose(np.asarray(sh.gamma).reshape(1, 3, 5), _right(sw.gamma, 3, 10),
+                               rtol=0, atol=1e-12 * float(np.abs(sw.gamma).max()))
+    assert half.replace(symmetry="none").surfaces == whole.surfaces  # and back
+
+
+def test_plunging_pitching_wing_half_equals_whole_values_and_gradients():
+    w = f.Wing(span=4.0, root_chord=1.0, incidence=0.05, twist=0.02, nc=2, ns=6,
+               spacing_span="cosine-halves")
+    motion = f.plunge_pitch(0.1, 0.05, math.pi / 2, (0.3, 0.0, 0.0))
+    whole = f.Case((f.Surface(w, motion),), f.Flow((1.0, 0.0, 0.0), 1.225), omega=1.0,
+                   harmonics=2, wake_rows=24, dt=2 * math.pi / 16)
+    half = whole.replace(symmetry="xz").validate()
+    sw, sh = SOLVE(whole), SOLVE(half)
+    _assert_same(sw, sh)
+    assert np.abs(np.asarray(sh.coefficients["CD"])).max() > 1e-3  # a moving, loaded case
+    np.testing.assert_allclose(np.asarray(sh.gamma).reshape(5, 2, 3), _right(sw.gamma, 2, 6),
+                               rtol=0, atol=1e-12 * float(np.abs(sw.gamma).max()))
+    np.testing.assert_allclose(np.asarray(sh.mean["CPin"]), np.asarray(sw.mean["CPin"]),
+                               rtol=1e-12)
+    # the same parameter paths reach the whole geometry's leaves through the half
+    params = [P.twist(), P.span(), P.pitch_amplitude(motion=0), P.plunge_amplitude(motion=1)]
+    x0 = jnp.asarray(np.concatenate([np.ravel(v) for v in P.check(half, params)]))
+    np.testing.assert_array_equal(x0, np.concatenate([np.ravel(v)
+                                                      for v in P.check(whole, params)]))
+
+    def grad(case):
+        def J(x):
+            s = f.solve_case(P.apply(case, params, list(x)))
+            return jnp.stack([s.mean["CL"], s.mean["CD"], s.mean["CPin"]])
+        return np.asarray(jax.jit(jax.jacrev(J))(x0))
+
+    gw, gh = grad(whole), grad(half)
+    np.testing.assert_allclose(gh, gw, rtol=0, atol=1e-11 * np.abs(gw).max())
+    assert np.abs(gw).min() > 1e-6  # every derivative is a live one
+
+
+@pytest.mark.slow
+def test_marching_twin_with_free_wake_half_equals_whole():
+    case = plunging_wing_case(span=3.0, chord=1.0, amplitude=0.1, k=0.5, nc=2, ns=4,
+                              harmonics=1, rows=12, dt=2 * math.pi / 12, alpha=0.05)
+    mw = march(case, periods=1, wake="free", progress=False)
+    mh = march(case.replace(symmetry="xz"), periods=1, wake="free", progress=False)
+    for k in ("force", "moment"):
+        w, h = getattr(mw, k), getattr(mh, k)
+        np.testing.assert_allclose(h, w, rtol=0, atol=1e-12 * np.abs(w).max(), err_msg=k)
+    X = mw.wake_nodes.reshape(mw.wake_nodes.shape[0], -1, 5, 3)[:, :, 2:]
+    np.testing.assert_allclose(mh.wake_nodes.reshape(X.shape), X, rtol=0, atol=1e-11)
+    assert np.abs(mw.wake_nodes[..., 2] - mw.wake_nodes[0, :1, 2]).max() > 1e-3  # it moved
+
+
+def test_force_free_residual_of_half_equals_whole():
+    case = plunging_wing_case(span=3.0, chord=1.0, amplitude=0.1, k=0.5, nc=2, ns=4,
+                              harmonics=1, rows=6, dt=0.4, alpha=0.05)
+    half = case.replace(symmetry="xz")
+    rw = np.asarray(wake_residual(case, f.solve_case(case)))
+    rh = np.asarray(wake_residual(half, f.solve_case(half)))
+    want = rw.reshape(rw.shape[0], 7, 5, 3)[:, :, 2:]
+    np.testing.assert_allclose(rh.reshape(want.shape), want, rtol=0,
+                               atol=1e-12 * np.abs(rw).max())
+
+
+def _refused(case, *words):
+    with pytest.raises(f.FduvlmInputError) as e:
+        case.validate()
+    msg = str(e.value)
+    assert "solver.symmetry" in msg and "Case.symmetry" in msg, msg
+    for w in words:
+        assert w in msg, msg
+
+
+def test_cases_that_are_not_mirror_symmetric_are_refused():
+    w = f.Wing(span=4.0, nc=2, ns=6)
+    flow = f.Flow((1.0, 0.0, 0.0))
+    _refused(f.Case((f.Surface(w.replace(ns=7)),), flow, symmetry="xz"), "even number", "7")
+    _refused(f.Case((f.Surface(w),), f.Flow((1.0, 0.1, 0.0)), symmetry="xz"), "sideslip")
+    _refused(f.Case((f.Surface(w.replace(origin=(0.0, 0.5, 0.0))),), flow, symmetry="xz"),
+             "not symmetric", "1 m")
+    roll = f.Pitch(amplitude=0.1, axis=(1.0, 0.0, 0.0))
+    _refused(f.Case((f.Surface(w, roll),), flow, omega=1.0, harmonics=1, symmetry="xz"),
+             "its motion")
+    side = f.Plunge(amplitude=0.1, direction=(0.0, 1.0, 0.0))
+    _refused(f.Case((f.Surface(w, side),), flow, omega=1.0, harmonics=1, symmetry="xz"),
+             "its motion")
+    _refused(rotor_case(nc=1, ns=4, harmonics=0).replace(symmetry="xz"), "rotor")
+    with pytest.raises(f.FduvlmInputError, match="solver.symmetry.*'none', 'xz'"):
+        f.Case((f.Surface(w),), flow, symmetry="y").validate()
+    # a plunge along z and a pitch about y are symmetric: accepted
+    ok = f.Case((f.Surface(w, f.plunge_pitch(0.05, 0.1, 0.0, (0.25, 0.0, 0.0))),), flow, omega=1.0, harmonics=1,
+                symmetry="xz")
+    assert ok.validate().surfaces[0].ns == 3
+
+
+def test_case_file_key(tmp_path):
+    from fduvlm.cases.casefile import load_case
+
+    text = """
+name = "half"
+[flow]
+velocity = [1.0, 0.0, 0.0]
+[surface]
+kind = "wing"
+span = 4.0
+chord = 1.0
+panels_chordwise = 2
+panels_spanwise = 6
+[solver]
+symmetry = "xz"
+"""
+    p = tmp_path / "half.toml"
+    p.write_text(text)
+    case = load_case(p)[0]
+    assert case.symmetry == "xz" and case.surfaces[0].ns == 3
+    p.write_text(text.replace('"xz"', '"left"'))
+    with pytest.raises(f.FduvlmInputError, match="solver.symmetry"):
+        load_case(p)

@@ -277,7 +277,16 @@ def results_from_solution(case, sol, name="case", wall=None, extra=None):
         moment=np.asarray(sol.moment), gamma=gamma, gamma_te=gamma[:, top.te],
         gamma_wake=gw, bound_nodes=bn, wake_nodes=wn, surface_gamma=sg, surface_wake_gamma=swg,
         shapes=top.shapes, wake_rows=nw, dt=float(case.dt), wall_time_s=wall or {},
-        extra=extra or {})
+        extra={**_symmetry_note(case), **(extra or {})})
+
+
+def _symmetry_note(case):
+    """What a mirror-symmetric case's results hold (theory 3.7), for results.json."""
+    if case.symmetry != "xz":
+        return {}
+    return {"symmetry": {"plane": "y = 0", "lattice": "the y >= 0 half: mesh.panels_spanwise, "
+                         "circulation, nodes and VTK files", "loads": "coefficients, forces, "
+                         "moments and power of the whole, both halves"}}
 
 
 def solve(case, name="case", validate=True, strict=False) -> Results:

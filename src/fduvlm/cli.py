@@ -84,7 +84,9 @@ def _run_case_file(path, out_dir, vtk, plots, quiet, strict):
     if not quiet:
         m = case.n_instances
         print(f"fduvlm: {meta['name']}: {meta['method']} method, {m} instance"
-              f"{'s' if m > 1 else ''}, {sum(s.nc * s.ns for s in case.surfaces)} panels, "
+              f"{'s' if m > 1 else ''}, {sum(s.nc * s.ns for s in case.surfaces)} panels"
+              + (" (the y >= 0 half, mirror symmetry)" if case.symmetry == "xz" else "")
+              + ", "
               f"{case.n_wake_rows} wake rows ({meta['wake_model']} wake"
               + (f", {case.wake_model} inflow" if case.wake_model != "freestream" else "")
               + "); compiling and solving (the first run of a case structure compiles: "

@@ -121,3 +121,23 @@ def test_bad_parameter_path(om_wing):
     assert P.value_of(c_int, P.density()) == 1.0
     with pytest.raises(FduvlmInputError, match="distinct"):
         problem(om_wing, (P.pitch("a"), P.twist("a")))
+
+
+def test_mirror_symmetric_wing_group_equals_whole(om_wing):
+    """The stage components on the y >= 0 half of a symmetric wing (theory 3.7): outputs and
+    reverse totals equal to the whole wing's (ns = 4: the half has 2 panels a side)."""
+    whole = om_wing.replace(surfaces=tuple(
+        dataclasses.replace(s, geometry=s.geometry.replace(ns=4)) for s in om_wing.surfaces))
+    params = (P.amplitude(), P.twist(), P.density())
+    probs = {k: problem(c, params) for k, c in (("whole", whole),
+                                                 ("half", whole.replace(symmetry="xz")))}
+    for k in ("CL", "CD", "Cm", "CPin"):
+        np.testing.assert_allclose(probs["half"][f"{k}_mean"], probs["whole"][f"{k}_mean"],
+                                   rtol=1e-12, atol=1e-14)
+    assert probs["half"]["gamma"].shape[-1] * 2 == probs["whole"]["gamma"].shape[-1]
+    tot = {k: p.compute_totals(["CD_mean", "CL_mean"], [q.name for q in params])
+           for k, p in probs.items()}
+    for key, val in tot["whole"].items():
+        np.testing.assert_allclose(tot["half"][key], val, rtol=1e-10, atol=1e-13,
+                                   err_msg=str(key))
+    assert np.abs(tot["whole"][("CD_mean", "amplitude")]).max() > 1e-3

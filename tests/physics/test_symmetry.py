@@ -53,6 +53,21 @@ def test_steady_swept_twisted_wing_half_equals_whole():
     np.testing.assert_allclose(np.asarray(sh.gamma).reshape(1, 3, 5), _right(sw.gamma, 3, 10),
                                rtol=0, atol=1e-12 * float(np.abs(sw.gamma).max()))
     assert half.replace(symmetry="none").surfaces == whole.surfaces  # and back
+    # the gradient with respect to every float leaf of the case, those that break the symmetry
+    # (origin[1], flow.velocity[1]: zero for the whole's symmetric outputs) included; round-off
+    # of the two differs by up to 1.3e-11 of the largest entry
+    def leaves(case):
+        g = jax.jit(jax.grad(lambda c: f.solve_case(c).mean["CD"], allow_int=True))(case)
+        return {jax.tree_util.keystr(k).replace(".full", ""): np.asarray(x, float)
+                for k, x in jax.tree_util.tree_flatten_with_path(g)[0]
+                if np.issubdtype(np.asarray(x).dtype, np.floating)}
+
+    gw, gh = leaves(whole), leaves(half)
+    assert gw.keys() == gh.keys() and len(gw) >= 15
+    scale = max(np.abs(v).max() for v in gw.values())
+    for k in gw:
+        np.testing.assert_allclose(gh[k], gw[k], rtol=0, atol=1e-10 * scale, err_msg=k)
+    assert abs(gw[".surfaces[0].geometry.sweep"]) > 1e-3 * scale
 
 
 def test_plunging_pitching_wing_half_equals_whole_values_and_gradients():
@@ -137,8 +152,8 @@ def test_cases_that_are_not_mirror_symmetric_are_refused():
     with pytest.raises(f.FduvlmInputError, match="solver.symmetry.*'none', 'xz'"):
         f.Case((f.Surface(w),), flow, symmetry="y").validate()
     # a plunge along z and a pitch about y are symmetric: accepted
-    ok = f.Case((f.Surface(w, f.plunge_pitch(0.05, 0.1, 0.0, (0.25, 0.0, 0.0))),), flow, omega=1.0, harmonics=1,
-                symmetry="xz")
+    motion = f.plunge_pitch(0.05, 0.1, 0.0, (0.25, 0.0, 0.0))
+    ok = f.Case((f.Surface(w, motion),), flow, omega=1.0, harmonics=1, symmetry="xz")
     assert ok.validate().surfaces[0].ns == 3
 
 

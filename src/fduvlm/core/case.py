@@ -295,6 +295,12 @@ class Case:
         """Keep the ``y >= 0`` halves of the surfaces of a mirror-symmetric case (after the
         defaults above were found from the whole lattice), the whole surfaces otherwise."""
         sym = self.symmetry == "xz"
+        v = self.flow.velocity if isinstance(self.flow, Flow) else None
+        if sym and v is not None and any(_is_traced(x) for x in jax.tree_util.tree_leaves(v)):
+            # a traced freestream (concrete ones with v_y != 0 are refused): its symmetric
+            # part, so that d/dv_y of the whole's symmetric outputs is zero (eq. 3.7d)
+            object.__setattr__(self, "flow", replace(self.flow, velocity=(
+                v[0], 0.0 * v[1], v[2])))
         out = []
         for s in self.surfaces:
             half = isinstance(s.geometry, MirrorHalf)
@@ -458,9 +464,9 @@ class Case:
 
     def _check_mirror(self):
         """A mirror-symmetric case (theory sec. 3.7) must be symmetric about ``y = 0``: no
-        rotor (refused first, in :meth:`validate`), no sideslip (``v_y = 0``) and, at the 2N+1 instances and between them, every
-        surface's moving lattice its own mirror image (an even number of spanwise panels is
-        checked by :meth:`MirrorHalf.validate`)."""
+        rotor (refused first, in :meth:`validate`), no sideslip (``v_y = 0``) and, at the
+        2N+1 instances and between them, every surface's moving lattice its own mirror image
+        (an even number of spanwise panels is checked by :meth:`MirrorHalf.validate`)."""
         leaves = jax.tree_util.tree_leaves([self.flow.velocity, self.omega,
                                             self.whole_surfaces()])
         if any(_is_traced(x) for x in leaves):

@@ -497,8 +497,15 @@ class MirrorHalf:
 
     def cut(self, X):
         """The solved half ``[..., nc+1, ns/2+1, 3]`` of full-lattice nodes ``X[..., nc+1,
-        ns+1, 3]`` (positions at any time: the motion is applied to the whole geometry)."""
+        ns+1, 3]`` (positions at any time: the motion is applied to the whole geometry),
+        taken from the lattice's symmetric part ``(X + R X')/2`` (``X'``: the nodes in
+        reverse spanwise order), which is ``X`` itself for the symmetric lattices the case
+        accepts (eq. 3.7d): so a derivative with respect to an input that breaks the symmetry
+        (a lateral offset, a sideways plunge) is that of the whole lattice's symmetric
+        outputs, zero, not that of a perturbation mirrored into both halves."""
         h = self.full.ns // 2
+        m = jnp.asarray([1.0, -1.0, 1.0], dtype=X.dtype)
+        X = 0.5 * (X + X[..., :, ::-1, :] * m)
         return X[..., :, h:, :] if self.upper else X[..., :, :h + 1, :]
 
     def nodes(self):

@@ -1,0 +1,82 @@
+"""Mirror symmetry (theory eq. 3.7) against the whole lattice, side by side in one process:
+the compiled solve and the reverse-mode gradient of mean CD with respect to every float leaf
+(min of ``REPEATS`` calls, alternating the two), and how far the answers move.
+
+Cases: the paper's plunging wing (AR 4, 4 x 16 panels, plunge c/4, k = 0.5, N = 3, 80 rows)
+and an 8 x 32 plunging wing at N = 3 (the precision benchmark's case).
+Run: python benchmarks/bench_symmetry.py
+"""
+
+import math
+import time
+
+import jax
+import numpy as np
+
+import fduvlm as f
+from fduvlm.cases import plunging_wing_case
+
+REPEATS = 5
+
+
+def timed(fn, *args):
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(fn(*args))
+    return out, time.perf_counter() - t0
+
+
+def compare(label, case):
+    cases = {"whole": case, "half": case.replace(symmetry="xz").validate()}
+    solve = jax.jit(f.solve_case)
+    grad = jax.jit(jax.grad(lambda c: f.solve_case(c).mean["CD"], allow_int=True))
+    best = {(p, k): math.inf for p in cases for k in ("solve", "gradient")}
+    out = {}
+    for p, c in cases.items():  # compile both first
+        out[p] = timed(solve, c)[0], timed(grad, c)[0]
+    for _ in range(REPEATS):
+        for p, c in cases.items():
+            best[p, "solve"] = min(best[p, "solve"], timed(solve, c)[1])
+            best[p, "gradient"] = min(best[p, "gradient"], timed(grad, c)[1])
+    P = sum(s.nc * s.ns for s in case.surfaces)
+    print(f"{label}: {P} panels, N = {case.harmonics} ({case.n_instances} instances), "
+          f"{case.wake_rows} rows")
+    for k in ("solve", "gradient"):
+        a, b = best["whole", k], best["half", k]
+        print(f"  {k:8s} whole {a:7.3f} s   half {b:7.3f} s   speed-up {a / b:5.2f}x")
+    sw, sh = out["whole"][0], out["half"][0]
+    for k in ("CL", "CD", "Cm", "CPin"):
+        x, y = np.asarray(sw.fourier[k]), np.asarray(sh.fourier[k])
+        print(f"  {k}: Fourier coefficients differ by {np.abs(x - y).max() / np.abs(x).max():.1e}"
+              " of the largest")
+    # per input: the whole's leaves by path, the half's (a MirrorHalf holds the whole geometry
+    # as .full) matched by the same path without ".full"
+    def leaves(g):
+        return {jax.tree_util.keystr(k).replace(".full", ""): np.ravel(np.asarray(x, float))
+                for k, x in jax.tree_util.tree_flatten_with_path(g)[0]
+                if np.issubdtype(np.asarray(x).dtype, np.floating)}
+
+    lw, lh = leaves(out["whole"][1]), leaves(out["half"][1])
+    scale = max(np.abs(v).max() for v in lw.values())
+    same, broken = [], []
+    for k, a in lw.items():
+        b = lh[k]
+        for i in range(a.size):
+            d = abs(a[i] - b[i]) / scale
+            (same if d < 1e-9 else broken).append((f"{k}[{i}]" if a.size > 1 else k, d,
+                                                    a[i], b[i]))
+    print(f"  gradient of mean CD, {len(same) + len(broken)} inputs: {len(same)} equal to "
+          f"{max(d for _, d, _, _ in same):.1e} of the largest entry (those that break the "
+          "symmetry included: zero in both); differing (more than 1e-9): "
+          f"{len(broken) or 'none'}")
+    for name, _, a, b in broken:
+        print(f"    {name:50s} whole {a: .3e}   half {b: .3e}")
+
+def main():
+    compare("paper case", plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5,
+                                             nc=4, ns=16, harmonics=3, rows=80))
+    compare("8 x 32", plunging_wing_case(span=8.0, chord=1.0, amplitude=0.1, k=0.5, nc=8,
+                                         ns=32, harmonics=3, alpha=0.05))
+
+
+if __name__ == "__main__":
+    main()

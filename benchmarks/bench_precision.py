@@ -7,22 +7,14 @@ Case: plunging wing, 8 x 32 panels, N = 3 (the issue's 8 x 32 measurement), k = 
 Run: python benchmarks/bench_precision.py
 """
 
-import math
-import time
-
 import jax
 import numpy as np
+from _side_by_side import side_by_side  # benchmarks/_side_by_side.py
 
 import fduvlm as f
 from fduvlm.cases import plunging_wing_case
 
 REPEATS = 5
-
-
-def timed(fn, *args):
-    t0 = time.perf_counter()
-    out = jax.block_until_ready(fn(*args))
-    return out, time.perf_counter() - t0
 
 
 def main():
@@ -31,14 +23,7 @@ def main():
     cases = {p: case.replace(precision=p) for p in ("float64", "float32")}
     solve = jax.jit(f.solve_case)
     grad = jax.jit(jax.grad(lambda c: f.solve_case(c).mean["CD"], allow_int=True))
-    best = {(p, k): math.inf for p in cases for k in ("solve", "gradient")}
-    out = {}
-    for p, c in cases.items():  # compile both first
-        out[p] = timed(solve, c)[0], timed(grad, c)[0]
-    for _ in range(REPEATS):
-        for p, c in cases.items():
-            best[p, "solve"] = min(best[p, "solve"], timed(solve, c)[1])
-            best[p, "gradient"] = min(best[p, "gradient"], timed(grad, c)[1])
+    best, out = side_by_side(cases, {"solve": solve, "gradient": grad}, REPEATS)
     print(f"plunging wing 8 x 32, N = 3 ({case.n_instances} instances, {case.wake_rows} rows)")
     for k in ("solve", "gradient"):
         a, b = best["float64", k], best["float32", k]

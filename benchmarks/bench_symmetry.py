@@ -7,11 +7,9 @@ and an 8 x 32 plunging wing at N = 3 (the precision benchmark's case).
 Run: python benchmarks/bench_symmetry.py
 """
 
-import math
-import time
-
 import jax
 import numpy as np
+from _side_by_side import side_by_side  # benchmarks/_side_by_side.py
 
 import fduvlm as f
 from fduvlm.cases import plunging_wing_case
@@ -19,24 +17,11 @@ from fduvlm.cases import plunging_wing_case
 REPEATS = 5
 
 
-def timed(fn, *args):
-    t0 = time.perf_counter()
-    out = jax.block_until_ready(fn(*args))
-    return out, time.perf_counter() - t0
-
-
 def compare(label, case):
     cases = {"whole": case, "half": case.replace(symmetry="xz").validate()}
     solve = jax.jit(f.solve_case)
     grad = jax.jit(jax.grad(lambda c: f.solve_case(c).mean["CD"], allow_int=True))
-    best = {(p, k): math.inf for p in cases for k in ("solve", "gradient")}
-    out = {}
-    for p, c in cases.items():  # compile both first
-        out[p] = timed(solve, c)[0], timed(grad, c)[0]
-    for _ in range(REPEATS):
-        for p, c in cases.items():
-            best[p, "solve"] = min(best[p, "solve"], timed(solve, c)[1])
-            best[p, "gradient"] = min(best[p, "gradient"], timed(grad, c)[1])
+    best, out = side_by_side(cases, {"solve": solve, "gradient": grad}, REPEATS)
     P = sum(s.nc * s.ns for s in case.surfaces)
     print(f"{label}: {P} panels, N = {case.harmonics} ({case.n_instances} instances), "
           f"{case.wake_rows} rows")

@@ -359,10 +359,10 @@ def wake_proximity(case, res):
     none and are left out), over every instance; in metres, in core
     radii, and where. A filament within a few core radii of such a point makes the answer
     depend on the core model and on the wake's exact position."""
-    from .core.aic import core_radius_sq
+    from .core.aic import wake_core_sq
     from .core.lattice import grid_centroids, grid_segments, nearest_segment
 
-    rc = float(np.sqrt(core_radius_sq(case)))
+    rc = float(np.sqrt(wake_core_sq(case)))  # the wake filaments' own core (eq. 3.2c)
     names = [s.name for s in case.surfaces]
     best = None
     for i in range(res.time.shape[0]):

@@ -37,7 +37,7 @@ PYTHON_NAMES = {
     "solver.core": "Case.core", "solver.core_radius": "Case.core_radius",
     "core_length": "Case.core_length", "memory_budget": "Case.memory_budget",
     "solver.devices": "Case.devices", "solver.precision": "Case.precision",
-    "solver.symmetry": "Case.symmetry",
+    "solver.symmetry": "Case.symmetry", "solver.wake_core": "Case.wake_core",
     "wake.inflow": "Case.inflow",
     "wake.far_rows": "Case.far_rows", "wake.far_step": "Case.far_step",
     "wake_shape": "Case.wake_shape", "surfaces": "Case.surfaces", "flow": "Case.flow",

@@ -54,6 +54,22 @@ def test_exact_equivalence_pitching_wing():
 
 
 @pytest.mark.slow
+def test_exact_equivalence_with_mirror_symmetry_and_a_wake_core():
+    """The half of a symmetric pitching wing (theory 3.7) with its own wake core (eq. 3.2c):
+    the march's periodic state equals the harmonic solve, and the wake core is used (the
+    answer moves from the default's)."""
+    w = f.Wing(span=5.0, root_chord=1.0, incidence=0.03, nc=3, ns=6)
+    omega = 1.2
+    case = f.Case((f.Surface(w, f.Pitch(0.08, (0.25, 0.0, 0.0))),), f.Flow((1.0, 0.0, 0.0), 1.0),
+                  wing_reference(w), omega=omega, dt=2 * math.pi / omega / 9, harmonics=4,
+                  wake_rows=36, symmetry="xz", wake_core=0.05)
+    assert _equal_to_frequency(case, 20) < 1e-8
+    cl = np.asarray(jax.jit(f.solve_case)(case).coefficients["CL"])
+    cl0 = np.asarray(jax.jit(f.solve_case)(case.replace(wake_core=None)).coefficients["CL"])
+    assert 1e-4 < np.abs(cl - cl0).max() / np.abs(cl0).max() < 0.1
+
+
+@pytest.mark.slow
 def test_exact_equivalence_edgewise_rotor():
     # the march convects its prescribed wake with the freestream: compare that wake
     case = rotor_case(radius=1.0, chord=0.15, blades=2, pitch=0.3, omega=10.0,

@@ -50,7 +50,7 @@ FORCE_FREE_KEYS = {"frame", "families", "control_points", "control_points_span",
 # the periodic free wake of the frequency method (theory sec. 14)
 FREE_KEYS = {"solver", "tolerance", "max_iterations", "far_rows"}
 SOLVER_KEYS = {"method", "harmonics", "core", "core_radius", "memory_budget_mb", "periods",
-               "ramp_periods", "devices", "precision", "symmetry"}
+               "ramp_periods", "devices", "precision", "symmetry", "wake_core"}
 REFERENCE_KEYS = {"area", "chord", "span", "point", "up"}
 
 
@@ -344,11 +344,12 @@ def parse_case(data: dict):
     devices = _int(solver, "devices", "solver", None, 1)  # None: automatic (theory 16.1)
     precision = solver.get("precision", "float64")  # checked by case.validate() below
     symmetry = solver.get("symmetry", "none")  # likewise (theory sec. 3.7)
+    wake_core = _num(solver, "wake_core", "solver", None)  # range checked by case.validate()
     case = Case(tuple(surfaces), flow, ref, rotor_ref, omega=omega, dt=dt, harmonics=harmonics,
                 wake_rows=rows, core=core, core_radius=core_radius,
                 memory_budget=int(max(budget, 1.0) * 2**20), inflow=inflow,
                 far_rows=model_far, far_step=far_step, devices=devices, precision=precision,
-                symmetry=symmetry)
+                symmetry=symmetry, wake_core=wake_core)
     case.validate()
     meta = {"name": name, "method": method, "wake_model": model, "periods": periods,
             "ramp_periods": ramp, "keep_all": keep_all}

@@ -181,6 +181,21 @@ def core_radius_sq(case):
     return (case.core * length) ** 2
 
 
+def wake_core_sq(case):
+    """Core radius squared of the wake's segments (eq. 3.2c): ``wake_core * core_length``
+    if ``wake_core`` is set (a tip vortex's physical core, 5-10% of the chord at formation),
+    else the bound core (:func:`core_radius_sq`)."""
+    if case.wake_core is None:
+        return core_radius_sq(case)
+    length = case.core_length if case.core_length is not None else case.reference.chord
+    return (case.wake_core * length) ** 2
+
+
+def _own_wake_core(case):
+    """True if the wake's core differs from the bound one (``wake_core`` set)."""
+    return case.wake_core is not None
+
+
 def segments(nodes, top: GridTopology):
     return nodes[..., top.seg_a, :], nodes[..., top.seg_b, :]
 
@@ -200,12 +215,14 @@ def _with_images(case, points, *vectors):
             tuple(jnp.concatenate([v, v * m], ax) for v in vectors))
 
 
-def segment_velocity(case, points, a, b, gamma):
+def segment_velocity(case, points, a, b, gamma, rc2=None):
     """Velocity at ``points[(M,) Q, 3]`` of segments ``a -> b`` of strengths ``gamma`` with the
-    case's core, budget, devices and kernel precision (eq. 3.1); a mirror-symmetric case adds
-    their mirror image, ``v(p) + R v(R p)`` (eq. 3.7)."""
+    case's budget, devices and kernel precision and the core ``rc2`` (a scalar or one per
+    segment; None: the bound core, eq. 3.1-3.2); a mirror-symmetric case adds their mirror
+    image, ``v(p) + R v(R p)`` (eq. 3.7)."""
     k, pts, _ = _with_images(case, points)
-    v = induced_velocity(pts, a, b, gamma, core_radius_sq(case), budget=case.memory_budget,
+    rc2 = core_radius_sq(case) if rc2 is None else rc2
+    v = induced_velocity(pts, a, b, gamma, rc2, budget=case.memory_budget,
                          devices=case.devices, precision=case.precision)
     if k is None:
         return v
@@ -214,13 +231,15 @@ def segment_velocity(case, points, a, b, gamma):
     return lo + hi * jnp.asarray(MIRROR, dtype=v.dtype)
 
 
-def normalwash(case, points, normals, a, b, rings, post=None, post_args=()):
-    """:func:`~fduvlm.core.biot_savart.ring_normalwash` with the case's core, budget,
-    devices and kernel precision; a mirror-symmetric case adds the image lattice's normal
-    wash, ``n . R v(R p) = (R n) . v(R p)`` (eq. 3.7): the points and normals are mirrored,
-    not the segments, and ``post`` (linear) may fold before the halves are summed."""
+def normalwash(case, points, normals, a, b, rings, post=None, post_args=(), rc2=None):
+    """:func:`~fduvlm.core.biot_savart.ring_normalwash` with the case's budget, devices and
+    kernel precision and the core ``rc2`` (None: the bound core); a mirror-symmetric case
+    adds the image lattice's normal wash, ``n . R v(R p) = (R n) . v(R p)`` (eq. 3.7): the
+    points and normals are mirrored, not the segments, and ``post`` (linear) may fold before
+    the halves are summed."""
     k, pts, (nrm,) = _with_images(case, points, normals)
-    w = ring_normalwash(pts, nrm, a, b, core_radius_sq(case), rings, post=post,
+    rc2 = core_radius_sq(case) if rc2 is None else rc2
+    w = ring_normalwash(pts, nrm, a, b, rc2, rings, post=post,
                         post_args=post_args, budget=case.memory_budget, devices=case.devices,
                         precision=case.precision)
     if k is None:
@@ -238,9 +257,14 @@ def lattice_velocity(case, top: Topology, points, bound_nodes, wake_nodes, G, Gw
     ab, bb = segments(bound_nodes, top.bound)
     aw, bw = segments(wake_nodes, top.wake)
     ax = ab.ndim - 2
+    rc2 = None
+    if _own_wake_core(case):  # one core per segment: the bound's, then the wake's (eq. 3.2c)
+        rc2 = jnp.concatenate([jnp.full(ab.shape[ax], core_radius_sq(case)),
+                               jnp.full(aw.shape[ax], wake_core_sq(case))])
     return segment_velocity(
         case, points, jnp.concatenate([ab, aw], ax), jnp.concatenate([bb, bw], ax),
-        jnp.concatenate([top.bound.segment_strengths(G), top.wake.segment_strengths(Gw)], -1))
+        jnp.concatenate([top.bound.segment_strengths(G), top.wake.segment_strengths(Gw)], -1),
+        rc2)
 
 
 def influence(case, top: Topology, geo, wnodes, W):
@@ -255,7 +279,7 @@ def influence(case, top: Topology, geo, wnodes, W):
         return jnp.einsum("pjt,jm->pmt", r.reshape(r.shape[0], nw, nte), W_i)
 
     C = normalwash(case, geo["colloc"], geo["normal"], aw, bw, top.wake.rings_from_segments,
-                   post=fold, post_args=(W,))
+                   post=fold, post_args=(W,), rc2=wake_core_sq(case))
     return A, C
 
 

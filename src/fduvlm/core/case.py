@@ -180,7 +180,8 @@ SYMMETRIES = ("none", "xz")  # xz: mirror symmetry about the plane y = 0 (theory
 
 
 @pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "precision",
-              "inflow", "wake_model", "far_rows", "far_step", "devices", "symmetry"))
+              "inflow", "wake_model", "far_rows", "far_step", "devices", "symmetry",
+              "wake_core"))
 @dataclass(frozen=True)
 class Case:
     """A periodic UVLM case.
@@ -208,6 +209,8 @@ class Case:
     symmetric about the plane ``y = 0`` (every surface, its motion and the flow) on the
     ``y >= 0`` half of its lattice with the other half as its mirror image (theory sec. 3.7):
     the same answer as the whole lattice, with half the unknowns and half the interactions.
+    ``wake_core`` (left out: the bound core) is the wake segments' own core, a fraction of
+    ``core_length`` like ``core`` (theory eq. 3.2c: a tip vortex's physical core).
     The surfaces are given whole; the case keeps their halves
     (:class:`~fduvlm.core.geometry.MirrorHalf`; the circulations, nodes and wakes of a
     solution are those of the half) and its reference is that of the whole lattice.
@@ -233,6 +236,7 @@ class Case:
     far_step: int = 3
     devices: int | None = None
     symmetry: str = "none"
+    wake_core: float | None = None
 
     def __post_init__(self):
         if not (isinstance(self.surfaces, tuple) and self.surfaces
@@ -401,6 +405,8 @@ class Case:
                     f"must lie in [{MIN_CORE * c:.3g}, {MAX_CORE * c:.3g}] m: {MIN_CORE:g} to "
                     f"{MAX_CORE:g} of the lattice's mean chord {c:.4g} m (a smaller core is "
                     "lost in round-off, a larger one smears the lattice; a unit slip?)")
+        if self.wake_core is not None:
+            check_range("solver.wake_core", self.wake_core, MIN_CORE, MAX_CORE)
         if self.far_rows is not None:
             check_int("wake.far_rows", self.far_rows, 0)
         check_size(self.surfaces, self.harmonics, self.n_wake_rows)

@@ -40,6 +40,7 @@ from ..core.aic import (
     normalwash,
     segment_velocity,
     segments,
+    wake_core_sq,
     wake_grids,
 )
 from ..core.case import Flow
@@ -98,7 +99,7 @@ def _step_fn(case, top, free, lu, t_ramp):
         aw, bw = segments(wn, top.wake)
         gw_flat = gw.reshape(-1)
         gsw = top.wake.segment_strengths(gw_flat)
-        v_w = segment_velocity(case, geo["colloc"], aw, bw, gsw)
+        v_w = segment_velocity(case, geo["colloc"], aw, bw, gsw, wake_core_sq(case))
         vin = ramp * v_inf
         b = -jnp.sum((vin - geo_dot["colloc"] + v_w) * geo["normal"], axis=-1)
         if lu is None:

@@ -25,7 +25,30 @@ def test_small_mdo_rotor(tmp_path):
     order, conns = connections(prob)
     assert order[:3] == ["design inputs", "uvlm.bound_mesh", "uvlm.wake_geometry"]
     assert "gamma" in conns[("uvlm.circulation", "uvlm.loads")]
-    assert n2_picture(prob, tmp_path / "n2.png").stat().st_size > 1000
+    import matplotlib.pyplot as plt
+
+    import fduvlm.io.plots as plots
+
+    figs = []  # the picture as drawn: one dark cell per stage on the diagonal, one light
+    save = plots._save  # cell per connected pair, each named by what it carries
+    plots._save = lambda fig, path, dpi=120: figs.append(fig) or save(fig, path, dpi)
+    try:
+        path = n2_picture(prob, tmp_path / "n2.png")
+    finally:
+        plots._save = save
+    assert path.exists()
+    (ax,) = figs[0].axes
+    cells = [p for p in ax.patches if isinstance(p, plt.Rectangle)]
+    pairs = [k for k in conns if k[0] in order and k[1] in order]
+    n = len(order)
+    diag = {(round(p.get_x()), round(p.get_y())) for p in cells
+            if p.get_facecolor()[:3] == plt.matplotlib.colors.to_rgb("#3b6ea5")}
+    assert diag == {(i, n - 1 - i) for i in range(n)}
+    light = {(round(p.get_x()), round(p.get_y())) for p in cells
+             if p.get_facecolor()[:3] == plt.matplotlib.colors.to_rgb("#d9e6f2")}
+    assert light == {(order.index(t), n - 1 - order.index(s)) for s, t in pairs}
+    texts = "\n".join(t.get_text() for t in ax.texts)
+    assert "gamma" in texts and "bound\nmesh" in texts
     prob.run_model()
     f0 = float(prob["f"][0])
     np.testing.assert_allclose(f0, 2.0, rtol=1e-10)  # both terms normalised by their start

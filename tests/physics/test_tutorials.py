@@ -4,9 +4,24 @@ give what their pages say (issue 14)."""
 from tests.conftest import load_example
 
 
-def test_steady_wing_tutorial_approaches_lifting_line(tmp_path):
+def test_steady_wing_tutorial_approaches_lifting_line(tmp_path, monkeypatch):
+    import numpy as np
+
+    import fduvlm.io.plots as plots
+
+    figs = []  # the figure as drawn, captured where it would be written
+    monkeypatch.setattr(plots, "_save", lambda fig, path, dpi=120: figs.append(fig) or path)
     rows = load_example("steady_wing").main(["--quick", "--out", str(tmp_path)])
-    assert (tmp_path / "steady_wing.png").stat().st_size > 10_000
+    (ax,) = figs[0].axes
+    assert ax.get_xlabel() == "aspect ratio" and "lift slope" in ax.get_ylabel()
+    drawn = {ln.get_label(): (np.asarray(ln.get_xdata()), np.asarray(ln.get_ydata()))
+             for ln in ax.lines}
+    for planform in ("elliptic", "trapezoid"):  # the page's plot is the table it prints
+        rs = [r for r in rows if r[0] == planform]
+        for label, col in ((f"fduvlm, {planform}", 2), (f"lifting line, {planform}", 3)):
+            np.testing.assert_array_equal(drawn[label][0], [r[1] for r in rs])
+            np.testing.assert_array_equal(drawn[label][1], [r[col] for r in rs])
+    np.testing.assert_array_equal(drawn["Helmbold"][1], [r[4] for r in rows[:2]])
     by = {(p, ar): (s, ll, hb) for p, ar, s, ll, hb, _ in rows}
     for planform in ("elliptic", "trapezoid"):
         s4, ll4, hb4 = by[(planform, 4.0)]

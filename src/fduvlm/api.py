@@ -355,11 +355,11 @@ def wake_proximity(case, res):
     """How close the wake comes to the points where the kernel is evaluated (theory 3.2a):
     the smallest distance between any wake filament (the trailing-edge line itself, which is
     bound, left out) and any panel centre (the collocation points' stand-in) or bound segment
-    midpoint (where the loads take their velocity; zero-length ones, at a pointed tip, carry
-    none and are left out), over every instance; in metres, in core
+    load point (where the loads take their velocity, eq. 8.1a; zero-length ones, at a
+    pointed tip, carry none and are left out), over every instance; in metres, in wake core
     radii, and where. A filament within a few core radii of such a point makes the answer
     depend on the core model and on the wake's exact position."""
-    from .core.aic import wake_core_sq
+    from .core.aic import surface_load_fractions, wake_core_sq
     from .core.lattice import grid_centroids, grid_segments, nearest_segment
 
     rc = float(np.sqrt(wake_core_sq(case)))  # the wake filaments' own core (eq. 3.2c)
@@ -371,7 +371,8 @@ def wake_proximity(case, res):
             a, b = grid_segments(R[i])
             seg = np.linalg.norm(b - a, axis=-1) > 1e-9 * np.ptp(R[i].reshape(-1, 3), axis=0).max()
             # a zero-length bound segment (a pointed tip's chord line) carries no load
-            p = np.concatenate([grid_centroids(R[i]).reshape(-1, 3), 0.5 * (a + b)[seg]])
+            t = surface_load_fractions(case.surfaces[k])[:, None]  # load points (8.1a)
+            p = np.concatenate([grid_centroids(R[i]).reshape(-1, 3), (a + t * (b - a))[seg]])
             pts.append(p)
             owner += [k] * len(p)
         wa, wb, wown = [], [], []

@@ -39,9 +39,10 @@ def test_elliptic_wing_converges_to_lifting_line_and_unit_efficiency():
     # collocation of eq. 4.7a; 5.637 at 6 x 48)
     assert helmbold_lift_slope(AR) * 0.99 < slopes[-1] < ll
     assert slopes[0] < slopes[1] < slopes[2]
-    # span efficiency converges monotonically toward 1
-    assert abs(effs[-1] - 1) < 0.04, effs
-    assert abs(effs[2] - 1) < abs(effs[1] - 1) < abs(effs[0] - 1)
+    # span efficiency within 1% of 1 on every lattice: with the loads at the strips'
+    # collocation fraction (eq. 8.1a) 0.9998, 1.0037, 1.0055; at the segments' geometric
+    # midpoints it was 1.067, 1.039, 1.029 (first-order convergence from above)
+    assert all(abs(e - 1) < 0.01 for e in effs), effs
 
 
 def test_rectangular_wing_converges_to_lifting_line():

@@ -196,6 +196,23 @@ def _own_wake_core(case):
     return case.wake_core is not None
 
 
+def load_fractions(case):
+    """Where each bound segment's load is evaluated, as a fraction of the way from its
+    start to its end, ``[S]`` (numpy, static; eq. 8.1a): a spanwise segment of strip j at
+    the strip's collocation fraction (eq. 4.7a: the spacing parameter's midpoint, 1/2 for
+    uniform spacing), a chordwise segment at its midpoint. Segment order as
+    :meth:`~fduvlm.core.lattice.GridTopology.grid`: the ``(nc+1) ns`` spanwise segments row
+    by row, then the ``nc (ns+1)`` chordwise ones, surface after surface."""
+    return np.concatenate([surface_load_fractions(s) for s in case.surfaces])
+
+
+def surface_load_fractions(surface):
+    """:func:`load_fractions` of one surface's segments ``[(nc+1) ns + nc (ns+1)]``."""
+    nc, ns = surface.nc, surface.ns
+    return np.concatenate([np.tile(np.asarray(surface.span_fractions(), dtype=float), nc + 1),
+                           np.full(nc * (ns + 1), 0.5)])
+
+
 def segments(nodes, top: GridTopology):
     return nodes[..., top.seg_a, :], nodes[..., top.seg_b, :]
 

@@ -1,6 +1,10 @@
 """Loads: Kutta-Joukowski on every bound segment plus the unsteady term (theory sec. 8).
 
-    F_seg = rho Gamma_seg (V_rel(mid) x l_seg),  V_rel = v_inf - xdot + v_ind     (8.1)
+    F_seg = rho Gamma_seg (V_rel(p_seg) x l_seg),  V_rel = v_inf - xdot + v_ind   (8.1)
+
+``p_seg`` is the segment's load point (eq. 8.1a, :func:`~fduvlm.core.aic.load_fractions`):
+a spanwise segment's at its strip's collocation fraction (the spacing parameter's midpoint,
+the geometric midpoint for uniform spacing), a chordwise segment's at its midpoint.
     F_ring = rho dG/dt A n                                                       (8.2)
 
 ``Gamma_seg`` is the net circulation of the segment; the spanwise segments of the last ring
@@ -12,7 +16,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .aic import MIRROR, lattice_velocity, ring_centroids, segments
+from .aic import MIRROR, lattice_velocity, load_fractions, ring_centroids, segments
 from .geometry import rotor_frame
 
 
@@ -23,7 +27,7 @@ def _unit(v):
 def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     """Force and moment about ``reference.point`` at every instance (eq. 8.1-8.2) and the
     power the motion puts into the fluid (eq. 8.7),
-    ``P = -sum_seg F_seg . xdot(mid) - sum_ring F_ring . xdot(centroid)``.
+    ``P = -sum_seg F_seg . xdot(p_seg) - sum_ring F_ring . xdot(centroid)``.
 
     G[M, P], Gw[M, nw*nte] (wake ring circulation, global wake order), Gdot[M, P].
     Returns (force[M, 3], moment[M, 3], power[M]): of the whole lattice (a mirror-symmetric
@@ -33,8 +37,10 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     v_inf = jnp.asarray(case.flow.velocity, dtype=float)
     ab, bb = segments(geo["nodes"], top.bound)
     gb = top.bound.segment_strengths(G)
-    mid = 0.5 * (ab + bb)
-    mid_dot = 0.5 * (geo_dot["nodes"][:, top.bound.seg_a] + geo_dot["nodes"][:, top.bound.seg_b])
+    t = jnp.asarray(load_fractions(case))[:, None]  # the load point of each segment (8.1a)
+    mid = ab + t * (bb - ab)
+    va, vb = geo_dot["nodes"][:, top.bound.seg_a], geo_dot["nodes"][:, top.bound.seg_b]
+    mid_dot = va + t * (vb - va)
     v_ind = lattice_velocity(case, top, mid, geo["nodes"], wnodes, G, Gw)
     v_rel = v_inf - mid_dot + v_ind
     loaded = jnp.asarray(~top.bound.trailing_span, dtype=float)

@@ -101,3 +101,27 @@ def test_translating_and_rotating_the_whole_case_changes_no_coefficient():
     for k in s0.coefficients:
         np.testing.assert_allclose(s1.coefficients[k], s0.coefficients[k], rtol=1e-9,
                                    atol=1e-12)
+
+
+def test_near_field_induced_drag_converges_with_the_lift():
+    """Loads at the strips' collocation fraction (eq. 8.1a): the span efficiency of a
+    rectangular AR-8 wing from its near-field drag is 0.9706 at 8 cosine panels and 0.9725 at
+    32 (below 1, as Munk's theorem requires of a planar wing; at the segments' geometric
+    midpoints it was 1.140 and 1.016: first order, from above); uniform spacing keeps the
+    midpoint."""
+    from fduvlm.core.aic import surface_load_fractions
+
+    effs = {}
+    for ns in (8, 32):
+        w = f.Wing(span=8.0, root_chord=1.0, incidence=0.05, nc=2, ns=ns,
+                   spacing_span="cosine")
+        s = steady(w)
+        CL, CD = float(s.mean["CL"]), float(s.mean["CD"])
+        effs[ns] = CL**2 / (math.pi * 8.0 * CD)
+    assert abs(effs[8] / effs[32] - 1) < 0.005, effs
+    assert 0.95 < effs[32] < 1.0, effs
+    uniform = f.Surface(f.Wing(nc=2, ns=6))
+    assert np.all(surface_load_fractions(uniform) == 0.5)
+    cosine = surface_load_fractions(f.Surface(f.Wing(nc=2, ns=6, spacing_span="cosine")))
+    np.testing.assert_allclose(cosine[:6], f.Wing(ns=6, spacing_span="cosine").span_fractions())
+    assert np.all(cosine[3 * 6:] == 0.5) and abs(cosine[0] - 0.5) > 0.01  # chordwise: mid

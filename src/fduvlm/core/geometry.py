@@ -78,6 +78,8 @@ def collocation_fractions(n: int, spacing: str, symmetric: bool):
     the image of the spacing parameter's midpoint ``s_{j+1/2}``, as a fraction of the panel
     width, ``[n]``. Uniform spacing: 1/2 (the geometric mid-span); cosine spacing: the
     parametric midpoint, as AVL and VortexLattice.jl place it (sec. 4, convergence study)."""
+    if spacing == "uniform":
+        return np.full(n, 0.5)  # exactly: (mid - edge) / width rounds to 0.5 +- 1e-16
     f = _spacing_map(spacing, symmetric)
     edges = f(np.arange(n + 1) / n)
     mid = f((np.arange(n) + 0.5) / n)

@@ -11,8 +11,8 @@ import jax
 
 import fduvlm as f
 from fduvlm.cases import plunging_wing_case
-from fduvlm.core.aic import case_topology
 from fduvlm.core.solve import harmonic_solve
+from fduvlm.core.topology import case_topology
 from fduvlm.core.uvlm import assemble
 
 

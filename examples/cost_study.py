@@ -21,7 +21,8 @@ import numpy as np
 
 import fduvlm as f
 from fduvlm.cases import plunging_wing_case
-from fduvlm.core.aic import case_topology, lattice_velocity
+from fduvlm.core.influence import lattice_velocity
+from fduvlm.core.topology import case_topology
 from fduvlm.reference import march
 
 NC, NS, N, ITER = 3, 10, 1, 30

@@ -10,9 +10,9 @@ import numpy as np
 
 from ._compile import compiled
 from .core import harmonic
-from .core.aic import case_topology
 from .core.geometry import MeshGeometry
 from .core.lattice import check_chord_order, check_overlap, check_panels
+from .core.topology import case_topology
 from .core.uvlm import solve_case
 from .errors import FduvlmInputError, finite_or_raise
 
@@ -359,7 +359,8 @@ def wake_proximity(case, res):
     pointed tip, carry none and are left out), over every instance; in metres, in wake core
     radii, and where. A filament within a few core radii of such a point makes the answer
     depend on the core model and on the wake's exact position."""
-    from .core.aic import surface_load_fractions, wake_core_sq
+    from .core.bound_mesh import surface_load_fractions
+    from .core.influence import wake_core_sq
     from .core.lattice import grid_centroids, grid_segments, nearest_segment
 
     rc = float(np.sqrt(wake_core_sq(case)))  # the wake filaments' own core (eq. 3.2c)

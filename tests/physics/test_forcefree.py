@@ -11,9 +11,9 @@ import pytest
 
 import fduvlm as f
 from fduvlm.cases import plunging_wing_case, rotor_case, wing_reference
-from fduvlm.core.aic import case_topology
 from fduvlm.core.biot_savart import segment_kernel
 from fduvlm.core.residual import objective, wake_residual
+from fduvlm.core.topology import case_topology
 from fduvlm.core.wake import WakeShape
 from fduvlm.forcefree import optimize_wake
 from fduvlm.reference import march_results

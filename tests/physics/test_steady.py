@@ -109,7 +109,7 @@ def test_near_field_induced_drag_converges_with_the_lift():
     32 (below 1, as Munk's theorem requires of a planar wing; at the segments' geometric
     midpoints it was 1.140 and 1.016: first order, from above); uniform spacing keeps the
     midpoint."""
-    from fduvlm.core.aic import surface_load_fractions
+    from fduvlm.core.bound_mesh import surface_load_fractions
 
     effs = {}
     for ns in (8, 32):

@@ -138,8 +138,8 @@ def test_topology_rings_are_closed_loops_and_uniform_sheet_cancels():
 
 
 def test_sliced_ring_assembly_equals_signed_gather():
-    from fduvlm.core.aic import topology
     from fduvlm.core.biot_savart import gather_rings
+    from fduvlm.core.topology import topology
 
     rng = np.random.default_rng(3)
     for shapes, nw in ((((2, 3), (3, 5)), 4), (((1, 2),), 1)):

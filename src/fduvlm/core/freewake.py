@@ -29,10 +29,11 @@ from jax.scipy.sparse.linalg import gmres
 
 from ..errors import FduvlmInputError
 from . import harmonic
-from .aic import case_topology, join_grids, lattice_velocity, wake_grids
 from .geometry import rotate
 from .inflow import momentum_wake, rotor_axes
+from .influence import lattice_velocity
 from .solve import harmonic_solve
+from .topology import case_topology, join_grids, wake_grids
 from .uvlm import assemble, shed_circulation, solve_case
 from .wake import prescribed_wake, trailing_edge
 
@@ -66,7 +67,7 @@ def trailing_edges(case, times):
 
 
 def full_nodes(case, times, Y):
-    """Wake nodes ``[M, Nw, 3]`` (global layout of :func:`aic.topology`) from the unknown
+    """Wake nodes ``[M, Nw, 3]`` (global layout of :func:`topology.topology`) from the unknown
     rows ``Y[M, Nu, 3]`` and the trailing edges."""
     top = case_topology(case)
     te = trailing_edges(case, times)

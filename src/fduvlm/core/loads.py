@@ -2,7 +2,7 @@
 
     F_seg = rho Gamma_seg (V_rel(p_seg) x l_seg),  V_rel = v_inf - xdot + v_ind   (8.1)
 
-``p_seg`` is the segment's load point (eq. 8.1a, :func:`~fduvlm.core.aic.load_fractions`):
+``p_seg`` is the segment's load point (eq. 8.1a, :func:`~fduvlm.core.bound_mesh.load_fractions`):
 a spanwise segment's at its strip's collocation fraction (the spacing parameter's midpoint,
 the geometric midpoint for uniform spacing), a chordwise segment's at its midpoint.
     F_ring = rho dG/dt A n                                                       (8.2)
@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .aic import MIRROR, lattice_velocity, load_fractions, ring_centroids, segments
+from .bound_mesh import load_fractions, ring_centroids
 from .geometry import rotor_frame
+from .influence import MIRROR, lattice_velocity
+from .topology import segments
 
 
 def _unit(v):

@@ -18,9 +18,11 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from . import harmonic
-from .aic import case_topology, lattice_velocity, wake_nodes_and_velocity
+from .influence import lattice_velocity
 from .loads import reference_speed
+from .topology import case_topology
 from .wake import reference_value
+from .wake_geometry import wake_nodes_and_velocity
 
 
 def wake_residual(case, sol):

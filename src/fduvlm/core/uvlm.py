@@ -11,10 +11,13 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 
 from . import harmonic
-from .aic import bound_states, case_topology, influence, rhs, shed_weights, wake_nodes
+from .bound_mesh import bound_states
 from .geometry import pytree
+from .influence import influence, rhs
 from .loads import coefficients, forces_and_moments
 from .solve import harmonic_solve
+from .topology import case_topology
+from .wake_geometry import shed_weights, wake_nodes
 
 
 @pytree()

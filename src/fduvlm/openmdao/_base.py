@@ -7,7 +7,7 @@ import jax
 
 from .. import parameters as _params
 from ..core import harmonic
-from ..core.aic import case_topology
+from ..core.topology import case_topology
 
 
 def sizes(case):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import openmdao.api as om
 
-from ..core.aic import bound_states
+from ..core.bound_mesh import bound_states
 from ._base import ExplicitStage, sizes
 
 
@@ -33,7 +33,7 @@ class BoundMeshComp(ExplicitStage, om.JaxExplicitComponent):
 
     def compute_primal(self, *params):
         """Bound lattice and its velocity at the instances for these parameter values
-        (core: ``aic.bound_states``, theory sec. 4-5)."""
+        (core: ``bound_mesh.bound_states``, theory sec. 4-5)."""
         case = self.case_with(params)
         geo, dot = bound_states(case, self.times(case))
         return (geo["nodes"], dot["nodes"], geo["colloc"], dot["colloc"], geo["normal"],

@@ -6,13 +6,13 @@ import jax
 import jax.numpy as jnp
 import openmdao.api as om
 
-from ..core.aic import case_topology
 from ..core.solve import (
     apply_operator,
     factor,
     solve_factored,
     solve_factored_transpose,
 )
+from ..core.topology import case_topology
 from ._base import CaseStage, sizes
 
 

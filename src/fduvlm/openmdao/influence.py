@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import openmdao.api as om
 
-from ..core.aic import case_topology, influence, rhs, shed_weights
+from ..core.influence import influence, rhs
+from ..core.topology import case_topology
+from ..core.wake_geometry import shed_weights
 from ._base import ExplicitStage, sizes, split
 
 

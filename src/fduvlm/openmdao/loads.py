@@ -5,9 +5,10 @@ from __future__ import annotations
 import openmdao.api as om
 
 from ..core import harmonic
-from ..core.aic import case_topology, shed_weights
 from ..core.loads import performance_figures
+from ..core.topology import case_topology
 from ..core.uvlm import loads
+from ..core.wake_geometry import shed_weights
 from ._base import ExplicitStage, sizes, split
 
 WING = ("CL", "CD", "CY", "Cm", "CPin")

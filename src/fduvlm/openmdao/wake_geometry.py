@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import openmdao.api as om
 
-from ..core.aic import wake_nodes_and_velocity
+from ..core.wake_geometry import wake_nodes_and_velocity
 from ._base import ExplicitStage, shaped, sizes
 
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import jax.numpy as jnp
 import openmdao.api as om
 
-from ..core.aic import case_topology, shed_weights
 from ..core.residual import residual_at, residual_terms, row_weights
+from ..core.topology import case_topology
 from ..core.uvlm import shed_circulation
+from ..core.wake_geometry import shed_weights
 from ._base import ExplicitStage, shaped, sizes, split
 
 

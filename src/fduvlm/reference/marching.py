@@ -31,21 +31,12 @@ from jax.scipy.linalg import lu_factor, lu_solve
 
 from .._compile import compiled
 from ..core import harmonic
-from ..core.aic import (
-    bound_state,
-    bound_states,
-    case_topology,
-    join_grids,
-    lattice_velocity,
-    normalwash,
-    segment_velocity,
-    segments,
-    wake_core_sq,
-    wake_grids,
-)
+from ..core.bound_mesh import bound_state, bound_states
 from ..core.case import Flow
+from ..core.influence import lattice_velocity, normalwash, segment_velocity, wake_core_sq
 from ..core.kinematics import Compose, Pitch, Plunge, Rotation, Steady, positions_and_velocities
 from ..core.loads import coefficients, forces_and_moments
+from ..core.topology import case_topology, join_grids, segments, wake_grids
 from ..core.wake import trailing_edge
 from ..errors import FduvlmInputError, check_choice, check_int
 

@@ -1,0 +1,67 @@
+"""The bound lattice at the instances (theory sec. 4-5): ring nodes, collocation points,
+normals, areas and centroids and their time derivatives, and where each bound segment takes
+its load (eq. 8.1a). The core of the OpenMDAO ``bound_mesh`` stage."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .kinematics import positions_and_velocities
+from .lattice import collocation_points, grid_centroids, panel_normals_areas, ring_nodes
+from .topology import Topology
+
+
+def bound_state(case, t):
+    """Concatenated bound lattice at time ``t``: ring nodes ``[Nn,3]``, collocation points,
+    normals, areas and ring centroids ``[P, ...]``."""
+    nodes, col, nrm, area, cen = [], [], [], [], []
+    for s in case.surfaces:
+        X = s.nodes_at(t, case.omega)
+        R = ring_nodes(X)
+        n, a = panel_normals_areas(X)
+        nodes.append(R.reshape(-1, 3))
+        col.append(collocation_points(X, s.span_fractions()).reshape(-1, 3))
+        nrm.append(n.reshape(-1, 3))
+        area.append(a.reshape(-1))
+        cen.append(grid_centroids(R).reshape(-1, 3))
+    cat = jnp.concatenate
+    return dict(nodes=cat(nodes), colloc=cat(col), normal=cat(nrm), area=cat(area),
+                centroid=cat(cen))
+
+
+def bound_states(case, times):
+    """:func:`bound_state` and its time derivative at every time in ``times[M]``."""
+
+    def one(t):
+        return positions_and_velocities(lambda tt: bound_state(case, tt), t)
+
+    return jax.vmap(one)(times)
+
+
+def ring_centroids(top: Topology, nodes):
+    """Centroid of every bound ring ``[..., P, 3]`` (the mean of its four corners) from the
+    ring nodes ``[..., Nn, 3]``: positions, or velocities (it is linear)."""
+    out = []
+    for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True):
+        R = nodes[..., sl, :].reshape(nodes.shape[:-2] + (nc + 1, ns + 1, 3))
+        out.append(grid_centroids(R).reshape(nodes.shape[:-2] + (-1, 3)))
+    return jnp.concatenate(out, axis=-2)
+
+
+def load_fractions(case):
+    """Where each bound segment's load is evaluated, as a fraction of the way from its
+    start to its end, ``[S]`` (numpy, static; eq. 8.1a): a spanwise segment of strip j at
+    the strip's collocation fraction (eq. 4.7a: the spacing parameter's midpoint, 1/2 for
+    uniform spacing), a chordwise segment at its midpoint. Segment order as
+    :meth:`~fduvlm.core.lattice.GridTopology.grid`: the ``(nc+1) ns`` spanwise segments row
+    by row, then the ``nc (ns+1)`` chordwise ones, surface after surface."""
+    return np.concatenate([surface_load_fractions(s) for s in case.surfaces])
+
+
+def surface_load_fractions(surface):
+    """:func:`load_fractions` of one surface's segments ``[(nc+1) ns + nc (ns+1)]``."""
+    nc, ns = surface.nc, surface.ns
+    return np.concatenate([np.tile(np.asarray(surface.span_fractions(), dtype=float), nc + 1),
+                           np.full(nc * (ns + 1), 0.5)])

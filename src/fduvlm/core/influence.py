@@ -1,0 +1,128 @@
+"""Induced velocities and influence coefficients (theory sec. 3, 7.1-7.2): the vortex cores
+of the bound lattice and the wake, the mirror image of a symmetric case (eq. 3.7), the
+velocity of the whole lattice at any points, the bound AIC with the folded wake influence of
+all instances, and the flow-tangency right-hand side. The core of the OpenMDAO ``influence``
+stage; the loads, the force-free residual, the free wakes and the marching twin evaluate their
+velocities here."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from .biot_savart import induced_velocity, ring_normalwash
+from .topology import Topology, segments
+
+
+def core_radius_sq(case):
+    """Vortex core radius squared ``rc^2`` (eq. 3.2): ``core_radius`` if set, else
+    ``core * core_length`` (the lattice's mean chord; the reference chord for a case built
+    from traced surfaces without a ``core_length``)."""
+    if case.core_radius > 0:
+        return case.core_radius**2
+    length = case.core_length if case.core_length is not None else case.reference.chord
+    return (case.core * length) ** 2
+
+
+def wake_core_sq(case):
+    """Core radius squared of the wake's segments (eq. 3.2c): ``wake_core * core_length``
+    if ``wake_core`` is set (a tip vortex's physical core, 5-10% of the chord at formation),
+    else the bound core (:func:`core_radius_sq`)."""
+    if case.wake_core is None:
+        return core_radius_sq(case)
+    length = case.core_length if case.core_length is not None else case.reference.chord
+    return (case.wake_core * length) ** 2
+
+
+def _own_wake_core(case):
+    """True if the wake's core differs from the bound one (``wake_core`` set)."""
+    return case.wake_core is not None
+
+
+MIRROR = np.array([1.0, -1.0, 1.0])  # the reflection R about the plane y = 0 (eq. 3.7)
+
+
+def _with_images(case, points, *vectors):
+    """``(k, points, vectors)``: for a mirror-symmetric case (theory sec. 3.7) the points
+    ``[(M,) Q, 3]`` followed by their images ``R p`` (and each vector ``v`` by ``R v``) on the
+    point axis, ``k = Q``; otherwise unchanged, ``k = None``."""
+    if case.symmetry != "xz":
+        return None, points, vectors
+    ax = points.ndim - 2
+    m = jnp.asarray(MIRROR, dtype=points.dtype)
+    return (points.shape[ax], jnp.concatenate([points, points * m], ax),
+            tuple(jnp.concatenate([v, v * m], ax) for v in vectors))
+
+
+def segment_velocity(case, points, a, b, gamma, rc2=None):
+    """Velocity at ``points[(M,) Q, 3]`` of segments ``a -> b`` of strengths ``gamma`` with the
+    case's budget, devices and kernel precision and the core ``rc2`` (a scalar or one per
+    segment; None: the bound core, eq. 3.1-3.2); a mirror-symmetric case adds their mirror
+    image, ``v(p) + R v(R p)`` (eq. 3.7)."""
+    k, pts, _ = _with_images(case, points)
+    rc2 = core_radius_sq(case) if rc2 is None else rc2
+    v = induced_velocity(pts, a, b, gamma, rc2, budget=case.memory_budget,
+                         devices=case.devices, precision=case.precision)
+    if k is None:
+        return v
+    ax = points.ndim - 2
+    lo, hi = jnp.split(v, [k], axis=ax)
+    return lo + hi * jnp.asarray(MIRROR, dtype=v.dtype)
+
+
+def normalwash(case, points, normals, a, b, rings, post=None, post_args=(), rc2=None):
+    """:func:`~fduvlm.core.biot_savart.ring_normalwash` with the case's budget, devices and
+    kernel precision and the core ``rc2`` (None: the bound core); a mirror-symmetric case
+    adds the image lattice's normal wash, ``n . R v(R p) = (R n) . v(R p)`` (eq. 3.7): the
+    points and normals are mirrored, not the segments, and ``post`` (linear) may fold before
+    the halves are summed."""
+    k, pts, (nrm,) = _with_images(case, points, normals)
+    rc2 = core_radius_sq(case) if rc2 is None else rc2
+    w = ring_normalwash(pts, nrm, a, b, rc2, rings, post=post,
+                        post_args=post_args, budget=case.memory_budget, devices=case.devices,
+                        precision=case.precision)
+    if k is None:
+        return w
+    lo, hi = jnp.split(w, [k], axis=points.ndim - 2)
+    return lo + hi
+
+
+def lattice_velocity(case, top: Topology, points, bound_nodes, wake_nodes, G, Gw):
+    """Velocity induced by the whole lattice (bound and wake rings, eq. 3.1-3.4, with the
+    mirror image of a symmetric case, eq. 3.7) at ``points[(M,) Q, 3]``; ``G[(M,) P]`` bound
+    and ``Gw[(M,) nw*nte]`` wake ring circulations (row-interleaved). The one place where
+    loads, the force-free residual and the free wake of the marching twin evaluate induced
+    velocities."""
+    ab, bb = segments(bound_nodes, top.bound)
+    aw, bw = segments(wake_nodes, top.wake)
+    ax = ab.ndim - 2
+    rc2 = None
+    if _own_wake_core(case):  # one core per segment: the bound's, then the wake's (eq. 3.2c)
+        rc2 = jnp.concatenate([jnp.full(ab.shape[ax], core_radius_sq(case)),
+                               jnp.full(aw.shape[ax], wake_core_sq(case))])
+    return segment_velocity(
+        case, points, jnp.concatenate([ab, aw], ax), jnp.concatenate([bb, bw], ax),
+        jnp.concatenate([top.bound.segment_strengths(G), top.wake.segment_strengths(Gw)], -1),
+        rc2)
+
+
+def influence(case, top: Topology, geo, wnodes, W):
+    """Bound AIC ``A[M, P, P]`` and folded wake influence ``C[M, P, M, nte]`` (eq. 7.1-7.2),
+    all instances in one chunked map (with the mirror image of a symmetric case, eq. 3.7)."""
+    nte, nw = top.nte, top.nw
+    ab, bb = segments(geo["nodes"], top.bound)
+    aw, bw = segments(wnodes, top.wake)
+    A = normalwash(case, geo["colloc"], geo["normal"], ab, bb, top.bound.rings_from_segments)
+
+    def fold(r, W_i):  # [c, nw*nte] (row-interleaved) -> [c, M, nte]
+        return jnp.einsum("pjt,jm->pmt", r.reshape(r.shape[0], nw, nte), W_i)
+
+    C = normalwash(case, geo["colloc"], geo["normal"], aw, bw, top.wake.rings_from_segments,
+                   post=fold, post_args=(W,), rc2=wake_core_sq(case))
+    return A, C
+
+
+def rhs(case, geo, geo_dot):
+    """Flow tangency right-hand side ``b_i = -(v_inf - xdot_i) . n_i`` ``[M, P]`` (eq. 7.1)."""
+    v = jnp.asarray(case.flow.velocity, dtype=float) - geo_dot["colloc"]
+    return -jnp.sum(v * geo["normal"], axis=-1)

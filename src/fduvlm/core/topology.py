@@ -1,0 +1,88 @@
+"""Static index bookkeeping of a case's lattice (numpy, from the sizes; theory sec. 4.6,
+7.1): the bound and wake segments and rings of every surface, the trailing edge, and the
+per-surface views of concatenated node arrays. No physics, nothing traced."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import jax.numpy as jnp
+import numpy as np
+
+from .lattice import GridTopology
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Static index structure of a case (bound and wake segments, rings, trailing edge)."""
+
+    bound: GridTopology
+    wake: GridTopology
+    te: np.ndarray  # [nte] global bound-ring indices of the trailing-edge rings
+    ring_slices: tuple  # per surface: slice into the P bound rings
+    node_slices: tuple  # per surface: slice into the bound ring-node array
+    wake_node_slices: tuple
+    shapes: tuple  # per surface (nc, ns)
+    nw: int
+
+    @property
+    def n_rings(self):
+        return self.bound.ring_seg.shape[0]
+
+    @property
+    def nte(self):
+        return self.te.size
+
+
+@lru_cache(maxsize=64)
+def topology(shapes: tuple, nw: int) -> Topology:
+    """Build the topology for surfaces of ``shapes = ((nc, ns), ...)`` and ``nw`` wake rows."""
+    b_tops, b_nodes, w_tops, w_nodes, w_order = [], [], [], [], []
+    te, ring_sl, node_sl, wnode_sl = [], [], [], []
+    nte = sum(ns for _, ns in shapes)
+    r_off = n_off = wn_off = te_off = 0
+    for nc, ns in shapes:
+        b_tops.append(GridTopology.grid(nc, ns))
+        nn = (nc + 1) * (ns + 1)
+        b_nodes.append(nn)
+        ring_sl.append(slice(r_off, r_off + nc * ns))
+        node_sl.append(slice(n_off, n_off + nn))
+        te.append(r_off + (nc - 1) * ns + np.arange(ns))
+        w_tops.append(GridTopology.grid(nw, ns))
+        wn = (nw + 1) * (ns + 1)
+        w_nodes.append(wn)
+        wnode_sl.append(slice(wn_off, wn_off + wn))
+        j, s = np.meshgrid(np.arange(nw), np.arange(ns), indexing="ij")
+        w_order.append((j * nte + te_off + s).ravel())
+        r_off += nc * ns
+        n_off += nn
+        wn_off += wn
+        te_off += ns
+    return Topology(
+        GridTopology.concatenate(b_tops, b_nodes),
+        GridTopology.concatenate(w_tops, w_nodes, w_order),
+        np.concatenate(te), tuple(ring_sl), tuple(node_sl), tuple(wnode_sl),
+        tuple(shapes), nw)
+
+
+def wake_grids(top: Topology, nodes):
+    """Split wake nodes ``[..., Nw, 3]`` (global layout) into per-surface grids
+    ``[..., nw+1, ns+1, 3]``."""
+    lead = nodes.shape[:-2]
+    return [nodes[..., sl, :].reshape(lead + (top.nw + 1, ns + 1, 3))
+            for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True)]
+
+
+def join_grids(grids):
+    """Inverse of :func:`wake_grids` for per-surface grids ``[..., rows, ns+1, 3]`` (any
+    number of rows): ``[..., N, 3]``."""
+    return jnp.concatenate([g.reshape(g.shape[:-3] + (-1, 3)) for g in grids], axis=-2)
+
+
+def case_topology(case) -> Topology:
+    return topology(tuple((s.nc, s.ns) for s in case.surfaces), case.n_wake_rows)
+
+
+def segments(nodes, top: GridTopology):
+    return nodes[..., top.seg_a, :], nodes[..., top.seg_b, :]

@@ -1,0 +1,50 @@
+"""The wake at the instances (theory sec. 6, 13, 15): node positions of the prescribed,
+shaped (force-free) or inflow wake, the marker velocity of its nodes, and the weights of the
+shed circulation (eq. 7.2). The core of the OpenMDAO ``wake_geometry`` stage."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from . import harmonic
+from .inflow import inflow_wake
+from .wake import prescribed_wake, shaped_wake, wake_ages
+
+
+def wake_nodes_and_velocity(case, times, thrust=None):
+    """Wake nodes of all surfaces, concatenated ``[M, Nw, 3]``, and the marker velocity
+    ``U = dX/dt + (1/dt) dX/deta`` of each node (eq. 6.1 / 13.3-13.5). The prescribed wake
+    moves with the freestream, ``U = v_inf``; a rotor's inflow model (eq. 15.1) is built for
+    the thrust coefficient ``thrust`` (its marker velocity is not defined: U = v_inf)."""
+    if case.wake_shape is None and case.wake_model != "freestream":
+        if thrust is None:
+            raise ValueError("the inflow wake of a rotor needs its thrust coefficient "
+                             "(core.inflow.wake_thrust)")
+        x = inflow_wake(case, times, thrust)
+        return x, jnp.broadcast_to(jnp.asarray(case.flow.velocity, dtype=x.dtype), x.shape)
+    ages = wake_ages(case)
+    xs, us = [], []
+    for s in case.surfaces:
+        if case.wake_shape is None:
+            x = prescribed_wake(s, times, case.dt, ages, case.omega, case.flow.velocity)
+            u = jnp.broadcast_to(jnp.asarray(case.flow.velocity, dtype=x.dtype), x.shape)
+        else:
+            x, u = shaped_wake(s, case.wake_shape, times, case.dt, case.wake_rows, case.omega,
+                               case.flow.velocity)
+        xs.append(x.reshape(x.shape[0], -1, 3))
+        us.append(u.reshape(u.shape[0], -1, 3))
+    return jnp.concatenate(xs, axis=1), jnp.concatenate(us, axis=1)
+
+
+def wake_nodes(case, times, thrust=None):
+    """Wake nodes of all surfaces, concatenated: ``[M, Nw, 3]``."""
+    return wake_nodes_and_velocity(case, times, thrust)[0]
+
+
+def shed_weights(case, times):
+    """``W[i, j, m]``: weight of ``G_TE(t_m)`` in wake row j at instance i (eq. 7.2),
+    ``G_TE(t_i - a_(j+1) dt) = sum_m W_ijm G_TE(t_m)`` with ``a`` the node rows' ages
+    (``a_j = j`` in the near wake, eq. 15.6 in the far wake)."""
+    ages = jnp.asarray(wake_ages(case))[1:]
+    tau = times[:, None] - ages[None, :] * case.dt
+    return harmonic.interpolation_weights(tau, case.harmonics, case.omega)

@@ -250,34 +250,45 @@ def performance(case, mean):
     return out
 
 
-def results_from_solution(case, sol, name="case", wall=None, extra=None):
-    top = case_topology(case)
-    M = sol.time.shape[0]
-    gamma = np.asarray(sol.gamma)
-    gw = np.asarray(sol.gamma_wake)
+def build_results(case, top, *, name, method, time, coefficients, fourier, force, moment,
+                  gamma, gamma_wake, bound_nodes, wake_nodes, wall=None, extra=None):
+    """The one constructor of :class:`Results` (the frequency solve's and the marching
+    twin's): flat lattice arrays ``gamma[M, P]``, ``gamma_wake[M, nw, nte]``,
+    ``bound_nodes[M, Nn, 3]``, ``wake_nodes[M, Nw, 3]`` in the layout of ``top``
+    (:class:`~fduvlm.core.topology.Topology`) split per surface; the means are the
+    zeroth Fourier coefficients; a mirror-symmetric case says what its arrays hold."""
+    M = len(time)
+    gamma, gw = np.asarray(gamma), np.asarray(gamma_wake)
+    bound_all, wake_all = np.asarray(bound_nodes), np.asarray(wake_nodes)
+    nw = top.nw
     bn, wn, sg, swg = [], [], [], []
-    w_off = te_off = 0
-    nw = case.n_wake_rows
-    wake_all = np.asarray(sol.wake_nodes)
-    bound_all = np.asarray(sol.bound_nodes)
-    for (nc, ns), rs, nsl in zip(top.shapes, top.ring_slices, top.node_slices, strict=True):
+    te_off = 0
+    for (nc, ns), rs, nsl, wsl in zip(top.shapes, top.ring_slices, top.node_slices,
+                                      top.wake_node_slices, strict=True):
         bn.append(bound_all[:, nsl].reshape(M, nc + 1, ns + 1, 3))
-        nn = (nw + 1) * (ns + 1)
-        wn.append(wake_all[:, w_off:w_off + nn].reshape(M, nw + 1, ns + 1, 3))
+        wn.append(wake_all[:, wsl].reshape(M, nw + 1, ns + 1, 3))
         sg.append(gamma[:, rs].reshape(M, nc, ns))
         swg.append(gw[:, :, te_off:te_off + ns])
-        w_off += nn
         te_off += ns
+    fourier = {k: np.asarray(v) for k, v in fourier.items()}
     return Results(
-        name=name, method="frequency", harmonics=case.harmonics, omega=float(case.omega),
-        time=np.asarray(sol.time),
-        coefficients={k: np.asarray(v) for k, v in sol.coefficients.items()},
-        fourier={k: np.asarray(v) for k, v in sol.fourier.items()},
-        mean={k: float(v) for k, v in sol.mean.items()}, force=np.asarray(sol.force),
-        moment=np.asarray(sol.moment), gamma=gamma, gamma_te=gamma[:, top.te],
-        gamma_wake=gw, bound_nodes=bn, wake_nodes=wn, surface_gamma=sg, surface_wake_gamma=swg,
-        shapes=top.shapes, wake_rows=nw, dt=float(case.dt), wall_time_s=wall or {},
+        name=name, method=method, harmonics=case.harmonics, omega=float(case.omega),
+        time=np.asarray(time), coefficients={k: np.asarray(v) for k, v in coefficients.items()},
+        fourier=fourier, mean={k: float(v[0]) for k, v in fourier.items()},
+        force=np.asarray(force), moment=np.asarray(moment), gamma=gamma,
+        gamma_te=gamma[:, top.te], gamma_wake=gw, bound_nodes=bn, wake_nodes=wn,
+        surface_gamma=sg, surface_wake_gamma=swg, shapes=top.shapes, wake_rows=nw,
+        dt=float(case.dt), wall_time_s=wall or {},
         extra={**_symmetry_note(case), **(extra or {})})
+
+
+def results_from_solution(case, sol, name="case", wall=None, extra=None):
+    """:class:`Results` of a frequency-method :class:`~fduvlm.core.uvlm.Solution`."""
+    return build_results(
+        case, case_topology(case), name=name, method="frequency", time=sol.time,
+        coefficients=sol.coefficients, fourier=sol.fourier, force=sol.force,
+        moment=sol.moment, gamma=sol.gamma, gamma_wake=sol.gamma_wake,
+        bound_nodes=sol.bound_nodes, wake_nodes=sol.wake_nodes, wall=wall, extra=extra)
 
 
 def _symmetry_note(case):

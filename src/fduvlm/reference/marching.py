@@ -283,7 +283,7 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     derivative, so that the two differ only where their circulation and wake differ;
     "backward" keeps the loads of the march itself (12.2).
     """
-    from ..api import UNITS, Results, performance
+    from ..api import UNITS, build_results, performance
 
     check_choice("solver.dgdt", dgdt, ("spectral", "backward"))
     periods, ramp = kw.get("periods", 5), kw.get("ramp_periods", 0.0)
@@ -310,25 +310,11 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     t_last = mr.time[sl]
     four = {k: harmonic_fit(v, t_last, N, float(case.omega)) for k, v in coef.items()}
     c = case.replace(wake_rows=mr.wake_rows)
-    top = case_topology(c)
-    gam = mr.gamma[sl]
-    nodes = np.asarray(_bound_nodes(c, jnp.asarray(t_last)))
-    bn, wn, sg, swg = [], [], [], []
-    te_off = 0
-    for (nc, ns), rs, nsl, wsl in zip(top.shapes, top.ring_slices, top.node_slices,
-                                      top.wake_node_slices, strict=True):
-        bn.append(nodes[:, nsl].reshape(spp, nc + 1, ns + 1, 3))
-        wn.append(mr.wake_nodes[:, wsl].reshape(spp, mr.wake_rows + 1, ns + 1, 3))
-        sg.append(gam[:, rs].reshape(spp, nc, ns))
-        swg.append(mr.wake_gamma[:, :, te_off:te_off + ns])
-        te_off += ns
-    res = Results(
-        name=name, method="time-marching", harmonics=N, omega=float(case.omega),
-        time=t_last - t_last[0], coefficients=coef, fourier=four,
-        mean={k: float(v[0]) for k, v in four.items()}, force=force,
-        moment=moment, gamma=gam, gamma_te=gam[:, top.te], gamma_wake=mr.wake_gamma,
-        bound_nodes=bn, wake_nodes=wn, surface_gamma=sg, surface_wake_gamma=swg,
-        shapes=top.shapes, wake_rows=mr.wake_rows, dt=float(case.dt),
+    res = build_results(
+        case, case_topology(c), name=name, method="time-marching", time=t_last - t_last[0],
+        coefficients=coef, fourier=four, force=force, moment=moment, gamma=mr.gamma[sl],
+        gamma_wake=mr.wake_gamma, bound_nodes=_bound_nodes(c, jnp.asarray(t_last)),
+        wake_nodes=mr.wake_nodes,
         extra={"periods": len(mr.time) // spp, "steps_per_period": spp,
                "wake_model": kw.get("wake", "prescribed"), "dgdt": dgdt, "units": UNITS})
     perf = performance(case, res.mean)

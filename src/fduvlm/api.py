@@ -12,6 +12,7 @@ from ._compile import compiled
 from .core import harmonic
 from .core.geometry import MeshGeometry
 from .core.lattice import check_chord_order, check_overlap, check_panels
+from .core.loads import ROTOR_COEFFICIENTS, WING_COEFFICIENTS
 from .core.topology import case_topology
 from .core.uvlm import solve_case
 from .errors import FduvlmInputError, finite_or_raise
@@ -155,7 +156,8 @@ class Results:
         lines = [f"{self.name}: method={self.method}, N={self.harmonics} "
                  f"({2 * self.harmonics + 1} instances), omega={self.omega:.6g} rad/s"]
         rotor = "CT" in self.mean
-        names = ("CT", "CQ", "CP") if rotor else tuple(k for k in WING_NAMES if k in self.mean)
+        names = ROTOR_COEFFICIENTS if rotor else tuple(
+            k for k in WING_COEFFICIENTS if k in self.mean)
         for k in names:
             v = float(self.mean[k])
             f = np.asarray(self.fourier[k])
@@ -183,7 +185,6 @@ class Results:
         return "\n".join(lines)
 
 
-WING_NAMES = ("CL", "CD", "CY", "Cm", "CPin")
 UNITS = {"time": "s", "period": "s", "omega": "rad/s", "dt": "s", "force": "N",
          "moment": "N m (about reference.point)", "circulation": "m^2/s",
          "coefficients": "1 (eq. 8.3-8.7)", "wall_time_s": "s", "wake_nodes": "m"}

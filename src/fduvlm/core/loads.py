@@ -94,6 +94,10 @@ def wind_axes(case):
     return drag, lift, side
 
 
+WING_COEFFICIENTS = ("CL", "CD", "CY", "Cm", "CPin")  # what coefficients() gives every case
+ROTOR_COEFFICIENTS = ("CT", "CQ", "CP")  # and, with a rotor reference, these (eq. 8.6)
+
+
 def coefficients(case, force, moment, power=None):
     """Coefficients per instance from ``force[M,3]``, ``moment[M,3]`` and the input power
     ``power[M]`` (eq. 8.3-8.7): ``CPin = P / (q S |v_ref|)`` (``q`` and ``|v_ref|`` of eq.

@@ -44,7 +44,9 @@ def plot_coefficients(results, path, names=None):
     CT, CQ, CP, wings CL, CD, Cm and the input power CPin."""
     plt = _plt()
     rotor = "CT" in results.fourier
-    default = ("CT", "CQ", "CP") if rotor else ("CL", "CD", "Cm", "CPin")
+    from ..core.loads import ROTOR_COEFFICIENTS, WING_COEFFICIENTS
+
+    default = ROTOR_COEFFICIENTS if rotor else tuple(k for k in WING_COEFFICIENTS if k != "CY")
     names = names or [n for n in default if n in results.fourier
                       and (n != "CPin" or np.any(results.coefficients[n] != 0))]
     T = results.period

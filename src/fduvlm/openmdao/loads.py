@@ -5,14 +5,13 @@ from __future__ import annotations
 import openmdao.api as om
 
 from ..core import harmonic
-from ..core.loads import performance_figures
+from ..core.loads import ROTOR_COEFFICIENTS, WING_COEFFICIENTS, performance_figures
 from ..core.topology import case_topology
 from ..core.uvlm import loads
 from ..core.wake_geometry import shed_weights
 from ._base import ExplicitStage, sizes, split
 
-WING = ("CL", "CD", "CY", "Cm", "CPin")
-ROTOR = ("CT", "CQ", "CP")
+WING, ROTOR = WING_COEFFICIENTS, ROTOR_COEFFICIENTS
 
 
 def coefficient_names(case):

@@ -205,8 +205,7 @@ def parse_case(data: dict):
     _check_keys(flow_t, FLOW_KEYS, "flow")
     velocity = _vec(flow_t, "velocity", "flow", (1.0, 0.0, 0.0))
     density = _num(flow_t, "density", "flow", 1.225)
-    check_positive("flow.density", density)
-    flow = Flow(velocity, density)
+    flow = Flow(velocity, density).validate()  # the one check of velocity and density
 
     if "surface" in data and "surfaces" in data:
         raise FduvlmInputError("surface", "both [surface] and [[surfaces]]", "give only one")

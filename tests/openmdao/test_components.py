@@ -141,3 +141,51 @@ def test_mirror_symmetric_wing_group_equals_whole(om_wing):
         np.testing.assert_allclose(tot["half"][key], val, rtol=1e-10, atol=1e-13,
                                    err_msg=str(key))
     assert np.abs(tot["whole"][("CD_mean", "amplitude")]).max() > 1e-3
+
+
+@pytest.fixture(scope="module")
+def wing_prob(om_wing):
+    return problem(om_wing, (P.amplitude(), P.twist(), P.density()))
+
+
+@pytest.mark.parametrize("stage", STAGES[:5])
+def test_partials_on_a_wing(wing_prob, stage):
+    """check_partials on the plunging wing fixture as well as the rotor (issue 13)."""
+    data = wing_prob.check_partials(includes=[f"uvlm.{stage}"], method="fd", form="central",
+                                    step=1e-6, compact_print=True, out_stream=None)
+    assert data, f"no partials checked for {stage}"
+    assert_check_partials(data, atol=2e-6, rtol=2e-5)
+
+
+def test_two_lifting_systems_in_one_problem(om_wing):
+    """A wing and a tail, each a UVLMGroup added under its own name without promotion, beside
+    the model's own variables named as the groups' (``CD_mean``, ``amplitude``): no name
+    collides, one design variable drives both, and the totals of a sum equal the sum of each
+    system's own totals."""
+    tail = om_wing.replace(surfaces=tuple(
+        dataclasses.replace(s, geometry=s.geometry.replace(span=1.5, root_chord=0.5,
+                                                           origin=(4.0, 0.0, 0.3)))
+        for s in om_wing.surfaces))
+    params = (P.amplitude(),)
+    prob = om.Problem(reports=False)
+    m = prob.model
+    ivc = m.add_subsystem("design", om.IndepVarComp(), promotes=["*"])
+    ivc.add_output("amplitude", 0.1, units="m")
+    m.add_subsystem("wing", UVLMGroup(case=om_wing, parameters=params))
+    m.add_subsystem("tail", UVLMGroup(case=tail, parameters=params))
+    m.connect("amplitude", ["wing.amplitude", "tail.amplitude"])
+    m.add_subsystem("total", om.ExecComp("CD_mean = a + b"), promotes_outputs=["CD_mean"])
+    m.connect("wing.CD_mean", "total.a")
+    m.connect("tail.CD_mean", "total.b")
+    prob.setup(mode="rev")
+    prob.run_model()
+    alone = {k: problem(c, params) for k, c in (("wing", om_wing), ("tail", tail))}
+    for k, p in alone.items():
+        np.testing.assert_allclose(prob[f"{k}.CD_mean"], p["CD_mean"], rtol=1e-12)
+        assert abs(float(prob[f"{k}.CD_mean"][0])) > 1e-3
+    np.testing.assert_allclose(prob["CD_mean"], prob["wing.CD_mean"] + prob["tail.CD_mean"])
+    tot = prob.compute_totals(["CD_mean"], ["amplitude"])[("CD_mean", "amplitude")]
+    parts = sum(p.compute_totals(["CD_mean"], ["amplitude"])[("CD_mean", "amplitude")]
+                for p in alone.values())
+    np.testing.assert_allclose(tot, parts, rtol=1e-10)
+    assert abs(float(tot[0, 0])) > 1e-4

@@ -20,7 +20,8 @@ _NAMES = {
     "Case": "core.case", "Flow": "core.case", "Reference": "core.case",
     "RotorReference": "core.case", "Surface": "core.case",
     "MeshGeometry": "core.geometry", "RotorBlade": "core.geometry", "Wing": "core.geometry",
-    "Compose": "core.kinematics", "Pitch": "core.kinematics", "Plunge": "core.kinematics",
+    "Compose": "core.kinematics", "Motion": "core.kinematics", "Pitch": "core.kinematics",
+    "Plunge": "core.kinematics",
     "Rotation": "core.kinematics", "Sampled": "core.kinematics", "Steady": "core.kinematics",
     "UserMotion": "core.kinematics", "plunge_pitch": "core.kinematics",
     "Solution": "core.uvlm", "solve_case": "core.uvlm",
@@ -29,7 +30,7 @@ _NAMES = {
 
 __all__ = [
     "Case", "Flow", "Reference", "RotorReference", "Surface", "Wing", "RotorBlade",
-    "MeshGeometry", "Steady", "Plunge", "Pitch", "Rotation", "Compose", "Sampled",
+    "MeshGeometry", "Motion", "Steady", "Plunge", "Pitch", "Rotation", "Compose", "Sampled",
     "UserMotion", "plunge_pitch", "Solution", "solve_case", "solve", "Results",
     "FduvlmInputError", "__version__",
 ]

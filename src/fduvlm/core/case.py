@@ -21,7 +21,7 @@ from ..errors import (
 )
 from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE, MAX_CORE, MIN_CORE, PRECISIONS
 from .geometry import MirrorHalf, check_mirrored, pytree
-from .kinematics import Steady
+from .kinematics import Steady, is_motion
 
 MAX_SPEED = 1e4  # m/s: far beyond incompressible flow, below any overflow of dt or rows
 
@@ -106,10 +106,10 @@ class Surface:
                 raise FduvlmInputError("surface.geometry", self.geometry,
                                        f"must be a Wing, RotorBlade or MeshGeometry (surface "
                                        f"{self.name!r})")
-            if not callable(getattr(self.motion, "apply" if attr == "nodes" else attr, None)):
-                raise FduvlmInputError("surface.motion", self.motion,
-                                       "must be a motion (Steady, Plunge, Pitch, Rotation, "
-                                       f"Compose, Sampled, UserMotion; surface {self.name!r})")
+        if not is_motion(self.motion):
+            raise FduvlmInputError("surface.motion", self.motion,
+                                   "must be a motion (Steady, Plunge, Pitch, Rotation, "
+                                   f"Compose, Sampled, UserMotion; surface {self.name!r})")
         self.geometry.validate()
         self.motion.validate()
         return self
@@ -346,7 +346,7 @@ class Case:
     @property
     def moving(self):
         """True if any surface moves (a steady case may use N = 0)."""
-        return any(getattr(s.motion, "moving", True) for s in self.surfaces)
+        return any(s.motion.moving for s in self.surfaces)
 
     def replace(self, **kw):
         """A copy with fields replaced; an ``inflow = "auto"`` model (and its default far

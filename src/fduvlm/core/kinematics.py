@@ -20,9 +20,35 @@ from . import harmonic
 from .geometry import pytree, rotate
 
 
+class Motion:
+    """Base of every prescribed motion (theory sec. 5), as diffrax's ``AbstractTerm`` is of
+    its terms: ``apply(X0, t, omega)`` gives the nodes ``X0[..., 3]`` at time ``t``,
+    ``moving`` (a property) says whether the surface moves, ``validate()`` checks the fields
+    and returns the motion. Every float field is a differentiable leaf; counts, callables and
+    options are static."""
+
+    @property
+    def moving(self) -> bool:
+        """True: the surface moves (:class:`Steady` and :class:`Compose` say otherwise)."""
+        return True
+
+    def apply(self, X0, t, omega):  # pragma: no cover - every motion defines it
+        """Nodes at time ``t`` (each motion's own)."""
+        raise NotImplementedError(f"{type(self).__name__}.apply")
+
+    def validate(self):
+        """Check the fields; returns self (each motion checks its own)."""
+        return self
+
+
+def is_motion(m) -> bool:
+    """True for a fduvlm motion (a :class:`Motion`)."""
+    return isinstance(m, Motion)
+
+
 @pytree()
 @dataclass(frozen=True)
-class Steady:
+class Steady(Motion):
     """No motion."""
 
     def apply(self, X0, t, omega):
@@ -41,7 +67,7 @@ class Steady:
 
 @pytree()
 @dataclass(frozen=True)
-class Plunge:
+class Plunge(Motion):
     """Translation ``h(t) = amplitude * sin(omega t + phase)`` along ``direction`` (eq. 5.1)."""
 
     amplitude: float = 0.1
@@ -54,7 +80,6 @@ class Plunge:
         d = d / jnp.linalg.norm(d)
         return X0 + self.amplitude * jnp.sin(omega * t + self.phase) * d
 
-    moving = True
 
     def validate(self):
         """Check amplitude, direction (non-zero 3-vector) and phase; returns self
@@ -67,7 +92,7 @@ class Plunge:
 
 @pytree()
 @dataclass(frozen=True)
-class Pitch:
+class Pitch(Motion):
     """Rotation ``theta(t) = mean + amplitude * sin(omega t + phase)`` about ``axis``
     through ``pivot`` (eq. 5.2). With axis +y and x downstream, positive is nose up."""
 
@@ -84,7 +109,6 @@ class Pitch:
         th = self.mean + self.amplitude * jnp.sin(omega * t + self.phase)
         return p + rotate(X0 - p, jnp.asarray(self.axis, dtype=float), th)
 
-    moving = True
 
     def validate(self):
         """Check the amplitude and mean angle (at most 45 deg), axis, pivot and phase;
@@ -99,7 +123,7 @@ class Pitch:
 
 @pytree()
 @dataclass(frozen=True)
-class Rotation:
+class Rotation(Motion):
     """Rigid rotation by ``omega t`` about ``axis`` through ``hub`` (rotors, eq. 5.3)."""
 
     hub: tuple = (0.0, 0.0, 0.0)
@@ -110,7 +134,6 @@ class Rotation:
         h = jnp.asarray(self.hub, dtype=float)
         return h + rotate(X0 - h, jnp.asarray(self.axis, dtype=float), omega * t)
 
-    moving = True
 
     def validate(self):
         """Check the axis (non-zero 3-vector) and hub; returns self or raises
@@ -122,7 +145,7 @@ class Rotation:
 
 @pytree()
 @dataclass(frozen=True)
-class Compose:
+class Compose(Motion):
     """Apply several motions in order (e.g. pitch, then plunge: eq. 5.4)."""
 
     motions: tuple = ()
@@ -142,8 +165,7 @@ class Compose:
     def validate(self):
         """Validate every composed motion; returns self."""
         if not isinstance(self.motions, tuple | list) or not self.motions or not all(
-                callable(getattr(m, "apply", None)) and callable(getattr(m, "validate", None))
-                for m in self.motions):
+                is_motion(m) for m in self.motions):
             raise FduvlmInputError("motion.motions", self.motions,
                                    "must be a non-empty tuple of motions (Plunge, Pitch, ...)")
         for m in self.motions:
@@ -159,7 +181,7 @@ def plunge_pitch(plunge_amplitude, pitch_amplitude, phase, pivot, direction=(0.0
 
 @pytree(meta=("fn",))
 @dataclass(frozen=True)
-class UserMotion:
+class UserMotion(Motion):
     """A user callable ``fn(X0, t, omega) -> X`` (JAX-traceable, periodic in t)."""
 
     fn: Callable = None
@@ -168,7 +190,6 @@ class UserMotion:
         """The user's ``fn(X0, t, omega)``: node positions ``[..., 3]`` at time ``t``."""
         return self.fn(X0, t, omega)
 
-    moving = True
 
     def validate(self):
         """Check that ``fn`` is callable; returns self."""
@@ -179,7 +200,7 @@ class UserMotion:
 
 @pytree(meta=("N",))
 @dataclass(frozen=True)
-class Sampled:
+class Sampled(Motion):
     """Displacements given only at the ``M = 2N+1`` instances, interpolated with the
     trigonometric interpolant (eq. 2.5) so that past times can be evaluated.
 
@@ -195,7 +216,6 @@ class Sampled:
         w = harmonic.interpolation_weights(t, self.N, omega)
         return jnp.tensordot(w, self.samples, axes=(-1, 0))
 
-    moving = True
 
     def validate(self):
         """Check that ``samples`` has shape ``[2N+1, nc+1, ns+1, 3]`` and is finite; returns

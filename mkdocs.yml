@@ -1,6 +1,8 @@
 site_name: fduvlm
 site_description: Frequency-domain-inspired unsteady vortex lattice method with exact gradients
 docs_dir: docs
+exclude_docs: |
+  hooks/
 site_dir: site
 strict: true
 validation:
@@ -40,7 +42,14 @@ nav:
       - Parameters and analytic results: api/parameters.md
   - Verification and benchmarks: benchmarks.md
   - Theory: theory.md
+hooks:
+  - docs/hooks/mathjax.py
+extra_javascript:
+  - javascripts/mathjax.js
+  - javascripts/tex-svg.js
 markdown_extensions:
+  - pymdownx.arithmatex:
+      generic: true
   - admonition
   - tables
   - toc:

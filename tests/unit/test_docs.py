@@ -127,3 +127,13 @@ def test_site_renders_in_a_headless_browser(site, tmp_path):
     assert imgs, "the tutorial page shows no figure"
     for src in imgs:
         assert (site / "tutorials" / "wakes" / src).resolve().is_file(), src
+    # the theory's equations typeset by the MathJax the site serves itself (no CDN): the
+    # browser runs the page's scripts, and each display equation becomes an SVG container
+    assert (site / "javascripts" / "tex-svg.js").is_file()
+    html = (site / "theory" / "index.html").read_text()
+    assert "cdn" not in " ".join(re.findall(r'<script[^>]*src="([^"]+)"', html)).lower()
+    dom = subprocess.run([b, *flags, "--virtual-time-budget=10000", "--dump-dom",
+                          (site / "theory" / "index.html").as_uri()],
+                         capture_output=True, text=True, timeout=120).stdout
+    rendered = re.findall(r'<mjx-container[^>]*jax="SVG"[^>]*display="true"', dom)
+    assert len(rendered) >= 4, dom.count("arithmatex")

@@ -197,9 +197,10 @@ def flags(perf):
     fm = perf.get("figure_of_merit")
     if fm is not None and fm > 1.0:
         return [f"figure of merit {fm:.3f} > 1 (the actuator-disk bound): the induced power is "
-                "too low to be physical, likely a tip vortex passing close to the following "
-                "blade, or a coarse lattice (the near-field induced drag converges slowly, "
-                "theory 4.7a); refine the panels or check the wake"]
+                "too low to be physical: the prescribed wake (a tip vortex passing close to "
+                "the following blade, theory 15) or uniform radial spacing (first-order in "
+                "the induced power: use cosine, theory 8.1a); check the wake and a "
+                "refinement"]
     return []
 
 

@@ -53,10 +53,14 @@ def test_group_equals_core_solve(rotor_prob, om_case):
     np.testing.assert_allclose(rotor_prob["wake_objective"], J, rtol=1e-10)
 
 
-@pytest.mark.parametrize("stage", STAGES)
-def test_partials(rotor_prob, stage):
-    data = rotor_prob.check_partials(includes=[f"uvlm.{stage}"], method="fd", form="central",
-                                     step=1e-6, compact_print=True, out_stream=None)
+@pytest.mark.parametrize("fixture, stage", [("rotor_prob", s) for s in STAGES]
+                         + [("wing_prob", s) for s in STAGES[:5]])
+def test_partials(request, fixture, stage):
+    """Every stage's partials against central differences, on the rotor with its shaped wake
+    and on the plunging wing (issue 13: not only the rotor)."""
+    prob = request.getfixturevalue(fixture)
+    data = prob.check_partials(includes=[f"uvlm.{stage}"], method="fd", form="central",
+                               step=1e-6, compact_print=True, out_stream=None)
     assert data, f"no partials checked for {stage}"
     assert_check_partials(data, atol=2e-6, rtol=2e-5)
 
@@ -146,15 +150,6 @@ def test_mirror_symmetric_wing_group_equals_whole(om_wing):
 @pytest.fixture(scope="module")
 def wing_prob(om_wing):
     return problem(om_wing, (P.amplitude(), P.twist(), P.density()))
-
-
-@pytest.mark.parametrize("stage", STAGES[:5])
-def test_partials_on_a_wing(wing_prob, stage):
-    """check_partials on the plunging wing fixture as well as the rotor (issue 13)."""
-    data = wing_prob.check_partials(includes=[f"uvlm.{stage}"], method="fd", form="central",
-                                    step=1e-6, compact_print=True, out_stream=None)
-    assert data, f"no partials checked for {stage}"
-    assert_check_partials(data, atol=2e-6, rtol=2e-5)
 
 
 def test_two_lifting_systems_in_one_problem(om_wing):

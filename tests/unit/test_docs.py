@@ -136,4 +136,5 @@ def test_site_renders_in_a_headless_browser(site, tmp_path):
                           (site / "theory" / "index.html").as_uri()],
                          capture_output=True, text=True, timeout=120).stdout
     rendered = re.findall(r'<mjx-container[^>]*jax="SVG"[^>]*display="true"', dom)
-    assert len(rendered) >= 4, dom.count("arithmatex")
+    assert len(rendered) >= 7, dom.count("arithmatex")
+    assert '<g data-mml-node="merror"' not in dom  # no TeX error drawn in red

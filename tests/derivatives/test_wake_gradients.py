@@ -13,6 +13,7 @@ import fduvlm as f
 from fduvlm.cases import plunging_wing_case, rotor_case
 from fduvlm.core.residual import objective
 from fduvlm.core.wake import FAMILIES, WakeShape
+from fduvlm.errors import FduvlmInputError
 
 
 def _check(case, shape, seed):
@@ -71,5 +72,5 @@ def test_time_harmonic_families():
     np.testing.assert_allclose(dz, a * eta[None, :, None] * np.sin(case.omega * tau)[..., None]
                                * np.ones_like(dz), atol=1e-12)
     _check(case, harm, 7)
-    with pytest.raises(Exception, match="wake.families"):
+    with pytest.raises(FduvlmInputError, match="wake.families"):
         WakeShape.prescribed("cartesian", ("cz_s2",), harmonics=1)

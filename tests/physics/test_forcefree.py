@@ -15,6 +15,7 @@ from fduvlm.core.biot_savart import segment_kernel
 from fduvlm.core.residual import objective, wake_residual
 from fduvlm.core.topology import case_topology
 from fduvlm.core.wake import WakeShape
+from fduvlm.errors import FduvlmInputError
 from fduvlm.forcefree import optimize_wake
 from fduvlm.reference import march_results
 
@@ -145,9 +146,9 @@ def test_optimiser_reports_non_convergence():
     assert set(res.regularization) == {"Dz", "cz"}
     for v in res.regularization.values():
         assert v == pytest.approx(0.01 * res.objective_initial, rel=1e-12)
-    with pytest.raises(Exception, match="wake.regularization"):
+    with pytest.raises(FduvlmInputError, match="wake.regularization"):
         optimize_wake(case, shape, maxiter=1, reg="strong", progress=False)
-    with pytest.raises(Exception, match="wake.regularization.Dz"):
+    with pytest.raises(FduvlmInputError, match="wake.regularization.Dz"):
         optimize_wake(case, shape, maxiter=1, reg={"Dz": float("nan")}, progress=False)
 
 

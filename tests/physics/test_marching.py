@@ -10,6 +10,7 @@ import fduvlm as f
 from fduvlm.cases import plunging_wing_case, rotor_case, wing_reference
 from fduvlm.core import harmonic
 from fduvlm.core.loads import coefficients
+from fduvlm.errors import FduvlmInputError
 from fduvlm.reference import march, march_results
 
 
@@ -37,9 +38,9 @@ def test_exact_equivalence_plunging_wing():
         np.testing.assert_allclose(spec.coefficients[k], ref, atol=1e-10 * np.abs(ref).max())
     cl = np.asarray(s.coefficients["CL"])
     assert np.abs(back.coefficients["CL"] - cl).max() > 0.01 * np.abs(cl).max()
-    with pytest.raises(Exception, match="solver.dgdt"):
+    with pytest.raises(FduvlmInputError, match="solver.dgdt"):
         march_results(case, dgdt="central", periods=1)
-    with pytest.raises(Exception, match="solver.ramp_periods"):
+    with pytest.raises(FduvlmInputError, match="solver.ramp_periods"):
         march_results(case, periods=2, ramp_periods=1.5)
 
 
@@ -165,7 +166,6 @@ def test_free_wake_plunging_wing_stays_finite_over_ten_periods():
 
 
 def test_marching_bad_inputs():
-    from fduvlm.errors import FduvlmInputError
 
     case = plunging_wing_case(span=4.0, chord=1.0, amplitude=0.1, k=0.5, nc=2, ns=4,
                               harmonics=1, rows=10, dt=0.3)

@@ -184,3 +184,16 @@ def test_two_lifting_systems_in_one_problem(om_wing):
                 for p in alone.values())
     np.testing.assert_allclose(tot, parts, rtol=1e-10)
     assert abs(float(tot[0, 0])) > 1e-4
+
+
+def test_options_are_typed(om_wing):
+    """A case or parameters of the wrong kind are refused where they are given, naming the
+    option (issue 13: typed options)."""
+    with pytest.raises(TypeError, match="option 'case'.*'str'.*'Case'"):
+        UVLMGroup(case="wing.toml")
+    with pytest.raises(TypeError, match="option 'parameters'"):
+        UVLMGroup(case=om_wing, parameters=P.amplitude())
+    from fduvlm.openmdao.loads import LoadsComp
+
+    with pytest.raises(TypeError, match="option 'case'"):
+        LoadsComp(case=None)

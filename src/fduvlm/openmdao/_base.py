@@ -7,6 +7,7 @@ import jax
 
 from .. import parameters as _params
 from ..core import harmonic
+from ..core.case import Case
 from ..core.topology import case_topology
 
 
@@ -29,8 +30,9 @@ class CaseStage:
     an input of this component, shared by name across the group)."""
 
     def initialize(self):
-        self.options.declare("case", recordable=False, desc="the fduvlm Case (static)")
-        self.options.declare("parameters", default=(), recordable=False,
+        self.options.declare("case", types=Case, recordable=False,
+                             desc="the fduvlm Case (static)")
+        self.options.declare("parameters", default=(), types=(tuple, list), recordable=False,
                              desc="design parameters (fduvlm.parameters.Parameter)")
 
     def _check_compute_primal_args(self):

@@ -6,6 +6,7 @@ import numpy as np
 import openmdao.api as om
 
 from .. import parameters as _params
+from ..core.case import Case
 from ._base import shaped
 from .bound_mesh import BoundMeshComp
 from .circulation import CirculationComp
@@ -37,8 +38,9 @@ class UVLMGroup(om.Group):
     def initialize(self):
         """Options: ``case``, ``parameters`` (design inputs), ``force_free`` (add the
         wake residual stage), ``regularization``, ``free_wake`` and ``free_wake_options``."""
-        self.options.declare("case", recordable=False)
-        self.options.declare("parameters", default=(), recordable=False)
+        self.options.declare("case", types=Case, recordable=False, desc="the fduvlm Case")
+        self.options.declare("parameters", default=(), types=(tuple, list), recordable=False,
+                             desc="design parameters (fduvlm.parameters.Parameter)")
         self.options.declare("force_free", default=None, types=(bool, type(None)))
         self.options.declare("regularization", default=None, types=(dict, type(None)),
                              recordable=False)

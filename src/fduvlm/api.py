@@ -378,6 +378,7 @@ def wake_proximity(case, res):
 
     rc = float(np.sqrt(wake_core_sq(case)))  # the wake filaments' own core (eq. 3.2c)
     names = [s.name for s in case.surfaces]
+    fractions = [surface_load_fractions(s)[:, None] for s in case.surfaces]  # load points 8.1a
     best = None
     for i in range(res.time.shape[0]):
         pts, owner = [], []
@@ -385,7 +386,7 @@ def wake_proximity(case, res):
             a, b = grid_segments(R[i])
             seg = np.linalg.norm(b - a, axis=-1) > 1e-9 * np.ptp(R[i].reshape(-1, 3), axis=0).max()
             # a zero-length bound segment (a pointed tip's chord line) carries no load
-            t = surface_load_fractions(case.surfaces[k])[:, None]  # load points (8.1a)
+            t = fractions[k]
             p = np.concatenate([grid_centroids(R[i]).reshape(-1, 3), (a + t * (b - a))[seg]])
             pts.append(p)
             owner += [k] * len(p)

@@ -20,8 +20,8 @@ from ..errors import (
     check_vector3,
 )
 from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE, MAX_CORE, MIN_CORE, PRECISIONS
-from .geometry import MirrorHalf, check_mirrored, pytree
-from .kinematics import Steady, is_motion
+from .geometry import MirrorHalf, check_mirrored, pytree, span_fractions_of
+from .kinematics import Motion, Steady
 
 MAX_SPEED = 1e4  # m/s: far beyond incompressible flow, below any overflow of dt or rows
 
@@ -84,8 +84,7 @@ class Surface:
     def span_fractions(self):
         """Spanwise collocation fractions ``[ns]`` of the geometry (eq. 4.7a); a geometry
         without the method is collocated at mid-span."""
-        fr = getattr(self.geometry, "span_fractions", None)
-        return fr() if callable(fr) else np.full(self.ns, 0.5)
+        return span_fractions_of(self.geometry)
 
     def nodes_at(self, t, omega):
         """Panel nodes ``[nc+1, ns+1, 3]`` at time ``t``. The half of a mirror-symmetric
@@ -106,7 +105,7 @@ class Surface:
                 raise FduvlmInputError("surface.geometry", self.geometry,
                                        f"must be a Wing, RotorBlade or MeshGeometry (surface "
                                        f"{self.name!r})")
-        if not is_motion(self.motion):
+        if not isinstance(self.motion, Motion):
             raise FduvlmInputError("surface.motion", self.motion,
                                    "must be a motion (Steady, Plunge, Pitch, Rotation, "
                                    f"Compose, Sampled, UserMotion; surface {self.name!r})")

@@ -454,7 +454,15 @@ class MeshGeometry:
         return self.points
 
 
+def span_fractions_of(geometry):
+    """Spanwise collocation fractions ``[ns]`` of a geometry (eq. 4.7a); one without the
+    method is collocated at mid-span."""
+    fr = getattr(geometry, "span_fractions", None)
+    return fr() if callable(fr) else np.full(geometry.ns, 0.5)
+
+
 SYMMETRY_TOL = 1e-9  # relative to the lattice's extent: a node and its mirror image agree
+MIRROR = np.array([1.0, -1.0, 1.0])  # the reflection R about the plane y = 0 (eq. 3.7)
 
 
 @pytree(meta=("upper",))
@@ -506,8 +514,7 @@ class MirrorHalf:
         (a lateral offset, a sideways plunge) is that of the whole lattice's symmetric
         outputs, zero, not that of a perturbation mirrored into both halves."""
         h = self.full.ns // 2
-        m = jnp.asarray([1.0, -1.0, 1.0], dtype=X.dtype)
-        X = 0.5 * (X + X[..., :, ::-1, :] * m)
+        X = 0.5 * (X + X[..., :, ::-1, :] * jnp.asarray(MIRROR, dtype=X.dtype))
         return X[..., :, h:, :] if self.upper else X[..., :, :h + 1, :]
 
     def nodes(self):
@@ -516,8 +523,7 @@ class MirrorHalf:
 
     def span_fractions(self):
         """The full geometry's collocation fractions (eq. 4.7a) of the half's panels."""
-        fr = getattr(self.full, "span_fractions", None)
-        f = np.asarray(fr() if callable(fr) else np.full(self.full.ns, 0.5))
+        f = np.asarray(span_fractions_of(self.full))
         h = self.full.ns // 2
         return f[h:] if self.upper else f[:h]
 
@@ -543,7 +549,7 @@ def check_mirrored(X, what):
     the mirror of node ``ns - j``, the middle line on the plane; :data:`SYMMETRY_TOL` of the
     extent): the mirror-symmetric solve would be silently wrong."""
     ext = max(float(np.max(np.ptp(X.reshape(-1, 3), axis=0))), 1e-300)
-    img = X[:, ::-1] * np.array([1.0, -1.0, 1.0])
+    img = X[:, ::-1] * MIRROR
     err = float(np.max(np.abs(X - img)))
     if err > SYMMETRY_TOL * ext:
         raise FduvlmInputError(

@@ -8,20 +8,24 @@ velocities here."""
 from __future__ import annotations
 
 import jax.numpy as jnp
-import numpy as np
 
 from .biot_savart import induced_velocity, ring_normalwash
+from .geometry import MIRROR
 from .topology import Topology, segments
+
+
+def _core_length(case):
+    """The length the cores are fractions of (eq. 3.2): ``core_length`` (the lattice's mean
+    chord), or the reference chord for a case built from traced surfaces without one."""
+    return case.core_length if case.core_length is not None else case.reference.chord
 
 
 def core_radius_sq(case):
     """Vortex core radius squared ``rc^2`` (eq. 3.2): ``core_radius`` if set, else
-    ``core * core_length`` (the lattice's mean chord; the reference chord for a case built
-    from traced surfaces without a ``core_length``)."""
+    ``core`` times :func:`_core_length`."""
     if case.core_radius > 0:
         return case.core_radius**2
-    length = case.core_length if case.core_length is not None else case.reference.chord
-    return (case.core * length) ** 2
+    return (case.core * _core_length(case)) ** 2
 
 
 def wake_core_sq(case):
@@ -30,16 +34,7 @@ def wake_core_sq(case):
     else the bound core (:func:`core_radius_sq`)."""
     if case.wake_core is None:
         return core_radius_sq(case)
-    length = case.core_length if case.core_length is not None else case.reference.chord
-    return (case.wake_core * length) ** 2
-
-
-def _own_wake_core(case):
-    """True if the wake's core differs from the bound one (``wake_core`` set)."""
-    return case.wake_core is not None
-
-
-MIRROR = np.array([1.0, -1.0, 1.0])  # the reflection R about the plane y = 0 (eq. 3.7)
+    return (case.wake_core * _core_length(case)) ** 2
 
 
 def _with_images(case, points, *vectors):
@@ -97,7 +92,7 @@ def lattice_velocity(case, top: Topology, points, bound_nodes, wake_nodes, G, Gw
     aw, bw = segments(wake_nodes, top.wake)
     ax = ab.ndim - 2
     rc2 = None
-    if _own_wake_core(case):  # one core per segment: the bound's, then the wake's (eq. 3.2c)
+    if case.wake_core is not None:  # one core per segment: the bound's, then the wake's (3.2c)
         rc2 = jnp.concatenate([jnp.full(ab.shape[ax], core_radius_sq(case)),
                                jnp.full(aw.shape[ax], wake_core_sq(case))])
     return segment_velocity(

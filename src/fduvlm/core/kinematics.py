@@ -41,11 +41,6 @@ class Motion:
         return self
 
 
-def is_motion(m) -> bool:
-    """True for a fduvlm motion (a :class:`Motion`)."""
-    return isinstance(m, Motion)
-
-
 @pytree()
 @dataclass(frozen=True)
 class Steady(Motion):
@@ -165,7 +160,7 @@ class Compose(Motion):
     def validate(self):
         """Validate every composed motion; returns self."""
         if not isinstance(self.motions, tuple | list) or not self.motions or not all(
-                is_motion(m) for m in self.motions):
+                isinstance(m, Motion) for m in self.motions):
             raise FduvlmInputError("motion.motions", self.motions,
                                    "must be a non-empty tuple of motions (Plunge, Pitch, ...)")
         for m in self.motions:
@@ -189,7 +184,6 @@ class UserMotion(Motion):
     def apply(self, X0, t, omega):
         """The user's ``fn(X0, t, omega)``: node positions ``[..., 3]`` at time ``t``."""
         return self.fn(X0, t, omega)
-
 
     def validate(self):
         """Check that ``fn`` is callable; returns self."""
@@ -215,7 +209,6 @@ class Sampled(Motion):
         sampled node arrays (``X0`` is not used)."""
         w = harmonic.interpolation_weights(t, self.N, omega)
         return jnp.tensordot(w, self.samples, axes=(-1, 0))
-
 
     def validate(self):
         """Check that ``samples`` has shape ``[2N+1, nc+1, ns+1, 3]`` and is finite; returns

@@ -17,8 +17,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from .bound_mesh import load_fractions, ring_centroids
-from .geometry import rotor_frame
-from .influence import MIRROR, lattice_velocity
+from .geometry import MIRROR, rotor_frame
+from .influence import lattice_velocity
 from .topology import segments
 
 

@@ -11,11 +11,9 @@ from ..core.uvlm import loads
 from ..core.wake_geometry import shed_weights
 from ._base import ExplicitStage, sizes, split
 
-WING, ROTOR = WING_COEFFICIENTS, ROTOR_COEFFICIENTS
-
 
 def coefficient_names(case):
-    return WING + (ROTOR if case.rotor is not None else ())
+    return WING_COEFFICIENTS + (ROTOR_COEFFICIENTS if case.rotor is not None else ())
 
 
 def performance_names(case):

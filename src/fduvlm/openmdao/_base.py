@@ -4,6 +4,7 @@ with units) and the sizes of a case. Thin: no physics here."""
 from __future__ import annotations
 
 import jax
+import openmdao.api as om
 
 from .. import parameters as _params
 from ..core import harmonic
@@ -27,7 +28,15 @@ def shaped(case):
 class CaseStage:
     """Mixin of the fduvlm components. Options: ``case`` (a :class:`fduvlm.Case`, fixed
     after setup) and ``parameters`` (a tuple of :class:`fduvlm.parameters.Parameter`, each
-    an input of this component, shared by name across the group)."""
+    an input of this component, shared by name across the group).
+
+    The stages are plain ``om.ExplicitComponent`` / ``om.ImplicitComponent`` subclasses that
+    implement only OpenMDAO's public hooks (``setup``, ``compute``,
+    ``compute_jacvec_product``; ``apply_nonlinear``, ``solve_nonlinear``, ``linearize``,
+    ``solve_linear``, ``apply_linear``); the physics is the pure-JAX ``primal`` of
+    each stage, jitted here with its jvp and vjp. ``om.JaxExplicitComponent`` would need
+    its private methods overridden (it assigns its own, un-jitted products in
+    ``_setup_partials``), so it is not used (tests/openmdao/test_public_hooks.py)."""
 
     def initialize(self):
         self.options.declare("case", types=Case, recordable=False,
@@ -35,27 +44,20 @@ class CaseStage:
         self.options.declare("parameters", default=(), types=(tuple, list), recordable=False,
                              desc="design parameters (fduvlm.parameters.Parameter)")
 
-    def _check_compute_primal_args(self):
-        # compute_primal takes (*stage inputs, *parameters) positionally, in add order; the
-        # parameter names are the user's, so the by-name signature check does not apply.
-        pass
-
-    def _check_compute_primal_returns(self):
-        # outputs are returned positionally in add_output order (some built from loops)
-        pass
-
     # --- jitted primal and products ----------------------------------------------------
-    # OpenMDAO 3.45 evaluates compute_primal eagerly in compute() and re-derives the vjp
-    # (un-jitted) whenever the inputs change; for these stages that cost ~1 s per run on the
-    # smallest case. Here the primal, its jvp and its linearisation are each jitted once per
-    # component, and the linearisation (a jax.vjp closure: a pytree of residual arrays) is
-    # kept until the inputs change. Once reverse-mode products have been asked for, the
-    # primal evaluation itself returns the linearisation (one forward pass serves both).
+    # primal takes (*stage inputs, *parameters) positionally, in add order, and
+    # returns the outputs positionally in add_output order. (OpenMDAO 3.45's JAX components
+    # evaluate compute_primal eagerly and re-derive the vjp un-jitted whenever the inputs
+    # change: ~1 s per run on the smallest case.) Here the primal, its jvp and its
+    # linearisation are each jitted once per component, and the linearisation (a jax.vjp
+    # closure: a pytree of residual arrays) is kept until the inputs change. Once
+    # reverse-mode products have been asked for, the primal evaluation itself returns the
+    # linearisation (one forward pass serves both).
     def _jax_fns(self):
         fns = getattr(self, "_fduvlm_fns", None)
         if fns is None:
             def f(*a):
-                out = self._orig_compute_primal(*a)
+                out = self.primal(*a)
                 return tuple(out) if isinstance(out, tuple | list) else (out,)
 
             fns = dict(
@@ -90,9 +92,6 @@ class CaseStage:
             self._fduvlm_lin = (key, fns["lin"](x))
         return fns["apply"](self._fduvlm_lin[1], cotangents)
 
-    def get_self_statics(self):
-        return (id(self.options["case"]), tuple(self.options["parameters"]))
-
     @property
     def case(self):
         return self.options["case"]
@@ -121,13 +120,14 @@ class CaseStage:
         return harmonic.instance_times(case.harmonics, case.omega)
 
 
-class ExplicitStage(CaseStage):
-    """Explicit fduvlm stage: jitted compute and matrix-free products."""
+class ExplicitStage(CaseStage, om.ExplicitComponent):
+    """Explicit fduvlm stage: jitted compute and matrix-free products (OpenMDAO treats a
+    component that defines ``compute_jacvec_product`` as matrix-free)."""
 
     def compute(self, inputs, outputs, discrete_inputs=None, discrete_outputs=None):
         outputs.set_vals(self._evaluate(inputs))
 
-    def _compute_jacvec_product(self, inputs, d_inputs, d_outputs, mode, discrete_inputs=None):
+    def compute_jacvec_product(self, inputs, d_inputs, d_outputs, mode, discrete_inputs=None):
         x = tuple(inputs.values())
         if mode == "fwd":
             d_outputs.set_vals(self._products(None, x, mode, tangents=tuple(d_inputs.values())))

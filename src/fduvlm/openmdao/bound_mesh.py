@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import openmdao.api as om
-
 from ..core.bound_mesh import bound_states
 from ._base import ExplicitStage, sizes
 
 
-class BoundMeshComp(ExplicitStage, om.JaxExplicitComponent):
+class BoundMeshComp(ExplicitStage):
     """Bound ring lattice and its velocity at every instance from the design parameters.
 
     Inputs: the design parameters (units as declared).
@@ -31,7 +29,7 @@ class BoundMeshComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("area", shape=(M, P), units="m**2")
         self.add_output("centroid", shape=(M, P, 3), units="m")
 
-    def compute_primal(self, *params):
+    def primal(self, *params):
         """Bound lattice and its velocity at the instances for these parameter values
         (core: ``bound_mesh.bound_states``, theory sec. 4-5)."""
         case = self.case_with(params)

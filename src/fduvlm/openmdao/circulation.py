@@ -16,7 +16,7 @@ from ..core.topology import case_topology
 from ._base import CaseStage, sizes
 
 
-class CirculationComp(CaseStage, om.JaxImplicitComponent):
+class CirculationComp(CaseStage, om.ImplicitComponent):
     """Bound circulations of all instances at once.
 
     Inputs: ``A`` [M, P, P] 1/m, ``C`` [M, P, M, nte] 1/m, ``b`` [M, P] m/s.
@@ -45,7 +45,7 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
         """Global indices of the trailing-edge rings ``[nte]`` (static)."""
         return case_topology(self.case).te
 
-    def compute_primal(self, A, C, b, gamma):
+    def primal(self, A, C, b, gamma):
         """The residual of eq. 7.3, ``L(A, C) gamma - b``."""
         return apply_operator(A, C, jnp.asarray(self.te), gamma) - b
 
@@ -55,7 +55,7 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
         x = tuple(inputs.values()) + tuple(outputs.values())
         residuals.set_vals(self._jax_fns()["primal"](*x))
 
-    def _jax_apply_linear(self, inputs, outputs, d_inputs, d_outputs, d_residuals, mode):
+    def apply_linear(self, inputs, outputs, d_inputs, d_outputs, d_residuals, mode):
         x = tuple(inputs.values()) + tuple(outputs.values())
         if mode == "fwd":
             dx = tuple(d_inputs.values()) + tuple(d_outputs.values())
@@ -78,7 +78,7 @@ class CirculationComp(CaseStage, om.JaxImplicitComponent):
         # for linearize / solve_linear at this point
         outputs["gamma"] = self._fwd(self._factors_for(inputs), inputs["b"])
 
-    def linearize(self, inputs, outputs, partials):
+    def linearize(self, inputs, outputs, jacobian):
         """Factorise at this point (kept for :meth:`solve_linear`)."""
         self._factors_for(inputs)
 

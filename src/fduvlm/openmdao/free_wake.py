@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import jax.numpy as jnp
-import openmdao.api as om
 
 from ..core.freewake import (
     DEFAULT_METHOD,
@@ -17,7 +16,7 @@ from ..core.freewake import (
 from ._base import ExplicitStage, sizes
 
 
-class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
+class FreeWakeComp(ExplicitStage):
     """Wake nodes of the converged periodic free wake (eq. 14.1) at every instance.
 
     Inputs: the design parameters (the trailing-edge history, the circulation and the induced
@@ -54,7 +53,7 @@ class FreeWakeComp(ExplicitStage, om.JaxExplicitComponent):
         return super().get_self_statics() + (o["solver"], o["tolerance"], o["max_iterations"],
                                              o["far_rows"])
 
-    def compute_primal(self, *params):
+    def primal(self, *params):
         """Wake nodes of the converged periodic free wake (eq. 14.1) for these
         parameters; derivatives by the implicit function theorem (eq. 14.6)."""
         o = self.options

@@ -82,7 +82,7 @@ class UVLMGroup(om.Group):
             raise FduvlmInputError("staged", False, "the free and force-free wakes are stages "
                                    "of their own: leave staged=None")
         if whole or staged is False:
-            self.add_subsystem("solve", SolveComp(matrix_free=True, **kw), promotes=["*"])
+            self.add_subsystem("solve", SolveComp(**kw), promotes=["*"])
             self._parameter_defaults(case, params)
             self.linear_solver = om.LinearRunOnce()
             return
@@ -104,7 +104,7 @@ class UVLMGroup(om.Group):
         after = dict(kw, case=extended(case, int(fw.get("far_rows", 0)))) if free else kw
         for name, cls, extra in stages:
             own = kw if name in ("bound_mesh", "wake_geometry") else after
-            self.add_subsystem(name, cls(matrix_free=True, **own, **extra), promotes=["*"])
+            self.add_subsystem(name, cls(**own, **extra), promotes=["*"])
         self._parameter_defaults(case, params)
         if shaped(case):
             self.set_input_defaults("wake_cp", val=np.asarray(case.wake_shape.free_vector()))

@@ -3,15 +3,13 @@
 
 from __future__ import annotations
 
-import openmdao.api as om
-
 from ..core.influence import influence, rhs
 from ..core.topology import case_topology
 from ..core.wake_geometry import shed_weights
 from ._base import ExplicitStage, sizes, split
 
 
-class InfluenceComp(ExplicitStage, om.JaxExplicitComponent):
+class InfluenceComp(ExplicitStage):
     """Bound AIC, folded wake influence and right-hand side.
 
     Inputs: ``bound_nodes`` [M, Nn, 3] m, ``colloc`` [M, P, 3] m, ``colloc_dot`` [M, P, 3]
@@ -36,7 +34,7 @@ class InfluenceComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("C", shape=(M, P, M, nte), units="1/m")
         self.add_output("b", shape=(M, P), units="m/s")
 
-    def compute_primal(self, *args):
+    def primal(self, *args):
         """Bound AIC, folded wake influence and right-hand side (eq. 7.1-7.2)."""
         (nodes, colloc, colloc_dot, normal, wake), params = split(args, self.n_params)
         case = self.case_with(params)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import openmdao.api as om
-
 from ..core import harmonic
 from ..core.loads import ROTOR_COEFFICIENTS, WING_COEFFICIENTS, performance_figures
 from ..core.topology import case_topology
@@ -45,7 +43,7 @@ def load_values(case, force, moment, coef):
             *(perf[k] for k in performance_names(case)))
 
 
-class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
+class LoadsComp(ExplicitStage):
     """Forces, moments and coefficients at every instance and their period means.
 
     Inputs: ``gamma`` [M, P] m**2/s, ``bound_nodes`` [M, Nn, 3] m, ``bound_nodes_dot``
@@ -74,7 +72,7 @@ class LoadsComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_parameter_inputs()
         add_load_outputs(self, M)
 
-    def compute_primal(self, *args):
+    def primal(self, *args):
         """Loads and coefficients of the solved circulation (eq. 8.1-8.7)."""
         (G, nodes, nodes_dot, normal, area, centroid, wake), params = split(args, self.n_params)
         case = self.case_with(params)

@@ -4,14 +4,12 @@ produces, a root found inside the core's solve)."""
 
 from __future__ import annotations
 
-import openmdao.api as om
-
 from ..core.uvlm import solve_case
 from ._base import ExplicitStage
 from .loads import add_load_outputs, load_values
 
 
-class SolveComp(ExplicitStage, om.JaxExplicitComponent):
+class SolveComp(ExplicitStage):
     """:func:`fduvlm.solve_case` of the case with the design parameters set.
 
     Inputs: the design parameters. Outputs as :class:`LoadsComp`'s: ``force`` [M, 3] N,
@@ -27,7 +25,7 @@ class SolveComp(ExplicitStage, om.JaxExplicitComponent):
         add_load_outputs(self, self.case.n_instances)
         self.add_output("wake_thrust", shape=(1,))
 
-    def compute_primal(self, *params):
+    def primal(self, *params):
         """The solve (theory sec. 7-8, 15) and its coefficients."""
         case = self.case_with(params)
         sol = solve_case(case)

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import openmdao.api as om
-
 from ..core.wake_geometry import wake_nodes_and_velocity
 from ._base import ExplicitStage, shaped, sizes
 
 
-class WakeGeometryComp(ExplicitStage, om.JaxExplicitComponent):
+class WakeGeometryComp(ExplicitStage):
     """Wake nodes and marker velocities at every instance.
 
     Inputs: ``wake_cp`` [n_free] (the free control points of ``case.wake_shape``, in the
@@ -30,7 +28,7 @@ class WakeGeometryComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("wake_nodes", shape=(n["M"], n["Nw"], 3), units="m")
         self.add_output("wake_velocity", shape=(n["M"], n["Nw"], 3), units="m/s")
 
-    def compute_primal(self, *args):
+    def primal(self, *args):
         """Wake nodes ``[M, Nw, 3]`` and marker velocities at the instances (eq. 6.1,
         13.3-13.5)."""
         cp, params = (args[0], args[1:]) if self._shaped else (None, args)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import jax.numpy as jnp
-import openmdao.api as om
 
 from ..core.residual import residual_at, residual_terms, row_weights
 from ..core.topology import case_topology
@@ -12,7 +11,7 @@ from ..core.wake_geometry import shed_weights
 from ._base import ExplicitStage, shaped, sizes, split
 
 
-class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
+class WakeResidualComp(ExplicitStage):
     """Wake-node residual ``r = U - v_inf - v_ind`` and the dimensionless objective J.
 
     Option ``regularization``: the paper's r1..r6 as ``{family: weight}``.
@@ -45,7 +44,7 @@ class WakeResidualComp(ExplicitStage, om.JaxExplicitComponent):
         self.add_output("wake_residual", shape=(M, Nw, 3), units="m/s")
         self.add_output("wake_objective", shape=(1,))
 
-    def compute_primal(self, *args):
+    def primal(self, *args):
         """Wake-node residual and the dimensionless objective J (eq. 13.6-13.6a)."""
         stage, params = split(args, self.n_params)
         G, nodes, X, U = stage[:4]

@@ -19,7 +19,8 @@ _NAMES = {
     "solve": "api", "Results": "api",
     "Case": "core.case", "Flow": "core.case", "Reference": "core.case",
     "RotorReference": "core.case", "Surface": "core.case",
-    "MeshGeometry": "core.geometry", "RotorBlade": "core.geometry", "Wing": "core.geometry",
+    "Geometry": "core.geometry", "MeshGeometry": "core.geometry",
+    "RotorBlade": "core.geometry", "Wing": "core.geometry",
     "Compose": "core.kinematics", "Motion": "core.kinematics", "Pitch": "core.kinematics",
     "Plunge": "core.kinematics",
     "Rotation": "core.kinematics", "Sampled": "core.kinematics", "Steady": "core.kinematics",
@@ -30,8 +31,8 @@ _NAMES = {
 
 __all__ = [
     "Case", "Flow", "Reference", "RotorReference", "Surface", "Wing", "RotorBlade",
-    "MeshGeometry", "Motion", "Steady", "Plunge", "Pitch", "Rotation", "Compose", "Sampled",
-    "UserMotion", "plunge_pitch", "Solution", "solve_case", "solve", "Results",
+    "Geometry", "MeshGeometry", "Motion", "Steady", "Plunge", "Pitch", "Rotation", "Compose",
+    "Sampled", "UserMotion", "plunge_pitch", "Solution", "solve_case", "solve", "Results",
     "FduvlmInputError", "__version__",
 ]
 

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import FduvlmInputError
+from .errors import FduvlmInputError, case_file_terms
 
 OUTPUTS = ("results.json", "coefficients.png", "circulation.png", "vtk")  # one run's files
 
@@ -75,6 +75,7 @@ def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False, strict=False
         progress.set_enabled(before)
 
 
+@case_file_terms()  # errors name the inputs by their case-file keys
 def _run_case_file(path, out_dir, vtk, plots, quiet, strict):
     from .api import solve
     from .cases import load_case

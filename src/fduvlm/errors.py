@@ -3,12 +3,18 @@ argument, the value received and what is allowed."""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import functools
+import re
 from collections.abc import Iterable
 
 import numpy as np
 
-# The checks name an input by its case-file key; the Python names of the same input, added to
-# the message so that a user of either finds their own (issue 13: the caller's terms).
+# The checks name an input by its case-file key; the message names it in the caller's terms
+# (issue 13): by its Python name (of the class being validated) with the case-file key in
+# brackets when the Python API was called, by the key alone inside the case-file reader and
+# the CLI (:func:`case_file_terms`).
 _W, _B = "Wing", "RotorBlade"
 PYTHON_NAMES = {
     "surface.name": "Surface.name, Wing.name, RotorBlade.name, MeshGeometry.name",
@@ -51,17 +57,81 @@ PYTHON_NAMES = {
 }
 
 
+_TERMS = contextvars.ContextVar("fduvlm_terms", default="python")
+_OWNER = contextvars.ContextVar("fduvlm_owner", default=())
+
+
+@contextlib.contextmanager
+def case_file_terms():
+    """Within this block, errors name inputs by their case-file keys only (the case-file
+    reader and the CLI run in it)."""
+    token = _TERMS.set("case file")
+    try:
+        yield
+    finally:
+        _TERMS.reset(token)
+
+
+def owned(validate):
+    """Decorate a ``validate`` method: errors raised in it name the input by the Python name
+    of the object's class (``RotorBlade.nc``, not ``Wing.nc``)."""
+
+    @functools.wraps(validate)
+    def wrapper(self, *args, **kwargs):
+        token = _OWNER.set(tuple(k.__name__ for k in type(self).__mro__))
+        try:
+            return validate(self, *args, **kwargs)
+        finally:
+            _OWNER.reset(token)
+
+    return wrapper
+
+
+def _key(name: str) -> str:
+    """The :data:`PYTHON_NAMES` key of a checked name: list indices and a trailing
+    ``(...)`` dropped, the reader's ``surfaces[k].motion.x`` / ``surfaces[k].x`` as
+    ``motion.x`` / ``surface.x``; a descriptive name (``surfaces[0] (wing) geometry``) is
+    its own key."""
+    key = re.sub(r"\[\d+\]", "", re.sub(r" \([^)]*\)$", "", name))
+    for long, short in (("surfaces.motion.", "motion."), ("surfaces.", "surface.")):
+        if key.startswith(long):
+            return short + key[len(long):]
+    return key
+
+
+def python_name(name: str) -> str | None:
+    """The Python name of the input with case-file key ``name`` in the current context: the
+    one of the class being validated, else all of them (``a or b``); None if none is known."""
+    py = PYTHON_NAMES.get(_key(name))
+    if py is None:
+        return None
+    index = re.search(r"((?:\[\d+\])+)$", re.sub(r" \([^)]*\)$", "", name))
+    index = index.group(1) if index else ""  # an element: surface.chord_dist[1]
+    names = [n.strip() + index for n in py.split(",")]
+    for cls in _OWNER.get():
+        for n in names:
+            if n.split(".")[0] == cls:
+                return n
+    return " or ".join(names)
+
+
 class FduvlmInputError(ValueError):
-    """A user input is invalid. The message names the argument (by its case-file key, with
-    its Python names where they differ: :data:`PYTHON_NAMES`), the value and the fix."""
+    """A user input is invalid. The message names the argument in the caller's terms, the
+    value and the fix: from Python, ``invalid Wing.nc = 0: must be an integer >= 1 (case
+    file: surface.panels_chordwise)``; from a case file, ``invalid
+    surface.panels_chordwise = 0: ...`` (:data:`PYTHON_NAMES`). ``name`` is the case-file
+    key, ``python_name`` the Python one (None where there is none)."""
 
     def __init__(self, name: str, value, allowed: str):
         self.name = name
         self.value = value
         self.allowed = allowed
-        py = PYTHON_NAMES.get(name.split("[")[0].split(" (")[0])
-        tail = f" [Python: {py}]" if py else ""
-        super().__init__(f"invalid {name} = {value!r}: {allowed}{tail}")
+        self.python_name = python_name(name)
+        if self.python_name and _TERMS.get() == "python":
+            msg = f"invalid {self.python_name} = {value!r}: {allowed} (case file: {name})"
+        else:
+            msg = f"invalid {name} = {value!r}: {allowed}"
+        super().__init__(msg)
 
 
 def _is_traced(x) -> bool:

@@ -136,7 +136,7 @@ def test_auto_rule_picks_the_wake_model():
     assert model(0.0) == model(0.1) == "landgrebe"
     assert model(0.1, "edgewise") == "momentum"
     assert model(-0.5) == "freestream"  # fast descent: the freestream takes the wake up
-    with pytest.raises(FduvlmInputError, match="flow.velocity.*vortex-ring"):
+    with pytest.raises(FduvlmInputError, match="Flow.velocity.*vortex-ring"):
         rotor_case(advance_ratio=-0.05, rows=4)
     slow_descent = rotor_case(advance_ratio=-0.05, rows=4, inflow="freestream")
     assert slow_descent.wake_model == "freestream"
@@ -161,7 +161,7 @@ def test_zero_harmonics_on_a_moving_wing_is_refused():
     """N = 0 solves one instant: a moving wing must ask for harmonics; a rotor in axial flow
     is steady in its own frame and may use N = 0."""
     case = plunging_wing_case(harmonics=1, nc=1, ns=2, rows=4).replace(harmonics=0)
-    with pytest.raises(FduvlmInputError, match="solver.harmonics.*moving"):
+    with pytest.raises(FduvlmInputError, match="Case.harmonics.*moving"):
         case.validate()
     rotor_case(advance_ratio=0.313, harmonics=0, rows=4).validate()
     with pytest.raises(FduvlmInputError, match="solver.harmonics"):

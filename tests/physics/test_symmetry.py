@@ -149,7 +149,7 @@ def test_cases_that_are_not_mirror_symmetric_are_refused():
     _refused(f.Case((f.Surface(w, side),), flow, omega=1.0, harmonics=1, symmetry="xz"),
              "its motion")
     _refused(rotor_case(nc=1, ns=4, harmonics=0).replace(symmetry="xz"), "rotor")
-    with pytest.raises(f.FduvlmInputError, match="solver.symmetry.*'none', 'xz'"):
+    with pytest.raises(f.FduvlmInputError, match="Case.symmetry.*'none', 'xz'"):
         f.Case((f.Surface(w),), flow, symmetry="y").validate()
     # a plunge along z and a pitch about y are symmetric: accepted
     motion = f.plunge_pitch(0.05, 0.1, 0.0, (0.25, 0.0, 0.0))

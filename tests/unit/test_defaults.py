@@ -132,6 +132,6 @@ def test_vortex_core_follows_the_lattice_not_the_reference():
     assert any("reference.area" in w for w in b.extra["warnings"])
     assert "warnings" not in a.extra or not any("reference" in w for w in a.extra["warnings"])
     # a core given in metres is bounded by the lattice's chord, not the reference's
-    with pytest.raises(f.FduvlmInputError, match="solver.core_radius = 1e-13"):
+    with pytest.raises(f.FduvlmInputError, match="Case.core_radius = 1e-13"):
         check_case(built.replace(core_radius=1e-13))
     check_case(mm.replace(core_radius=1e-3))

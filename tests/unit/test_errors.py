@@ -1,5 +1,7 @@
 """Bad inputs each give a specific error naming the argument, the value and what is allowed."""
 
+import contextlib
+import io
 import math
 
 import numpy as np
@@ -8,6 +10,7 @@ import pytest
 import fduvlm as f
 from fduvlm.api import check_case, solve
 from fduvlm.cases import parse_case
+from fduvlm.cli import main
 from fduvlm.errors import FduvlmInputError
 
 
@@ -33,62 +36,64 @@ def toml_case(**over):
     return d
 
 
+# called from Python, an input is named by its Python name (the class being validated),
+# the case-file key in brackets (issue 13: the caller's terms)
 API_CASES = [
-    ("surface.span", lambda: wing_case(wing=f.Wing(span=-1.0))),
-    ("surface.span", lambda: wing_case(wing=f.Wing(span=float("nan")))),
-    ("surface.chord", lambda: wing_case(wing=f.Wing(root_chord=0.0))),
-    ("surface.panels_spanwise", lambda: wing_case(wing=f.Wing(ns=0))),
-    ("surface.panels_chordwise", lambda: wing_case(wing=f.Wing(nc=2.5))),
-    ("surface.spacing", lambda: wing_case(wing=f.Wing(spacing_span="log"))),
-    ("surface.spacing", lambda: wing_case(wing=f.Wing(planform="elliptic"))),
-    ("surface.sweep", lambda: wing_case(wing=f.Wing(sweep=1.55))),
-    ("surface.origin", lambda: wing_case(wing=f.Wing(origin=(0.0, 1.0)))),
-    ("solver.harmonics", lambda: wing_case(harmonics=-1)),
-    ("wake.rows", lambda: wing_case(wake_rows=0)),
-    ("wake.dt", lambda: wing_case(dt=0.0)),
-    ("wake.dt", lambda: wing_case(dt=-0.1)),
-    ("motion.omega", lambda: wing_case(motion=f.Plunge(0.1), omega=0.0)),
-    ("motion.omega", lambda: wing_case(motion=f.Plunge(0.1), omega=-2.0)),
-    ("motion.amplitude", lambda: wing_case(motion=f.Plunge(float("inf")))),
-    ("motion.direction", lambda: wing_case(motion=f.Plunge(0.1, (0.0, 0.0, 0.0)))),
-    ("motion.axis", lambda: wing_case(motion=f.Pitch(0.1, (0, 0, 0), (0.0, 0.0, 0.0)))),
-    ("flow.density", lambda: wing_case(flow=f.Flow((1.0, 0, 0), 0.0))),
-    ("flow.velocity", lambda: wing_case(flow=f.Flow((0.0, 0.0, 0.0), 1.0))),
-    ("flow.velocity", lambda: wing_case(flow=f.Flow((1.0, float("nan"), 0.0), 1.0))),
-    ("reference.area", lambda: wing_case(reference=f.Reference(area=-1.0))),
-    ("reference.up", lambda: wing_case(reference=f.Reference(up=(0.0, 0.0, 0.0)))),
-    ("surfaces", lambda: f.Case(())),
-    ("surface.root_cutout", lambda: wing_case(wing=f.RotorBlade(root_cutout=1.0))),
+    ("Wing.span", lambda: wing_case(wing=f.Wing(span=-1.0))),
+    ("Wing.span", lambda: wing_case(wing=f.Wing(span=float("nan")))),
+    ("Wing.root_chord", lambda: wing_case(wing=f.Wing(root_chord=0.0))),
+    ("Wing.ns", lambda: wing_case(wing=f.Wing(ns=0))),
+    ("Wing.nc", lambda: wing_case(wing=f.Wing(nc=2.5))),
+    ("Wing.spacing_span", lambda: wing_case(wing=f.Wing(spacing_span="log"))),
+    ("Wing.spacing_span", lambda: wing_case(wing=f.Wing(planform="elliptic"))),
+    ("Wing.sweep", lambda: wing_case(wing=f.Wing(sweep=1.55))),
+    ("Wing.origin", lambda: wing_case(wing=f.Wing(origin=(0.0, 1.0)))),
+    ("Case.harmonics", lambda: wing_case(harmonics=-1)),
+    ("Case.wake_rows", lambda: wing_case(wake_rows=0)),
+    ("Case.dt", lambda: wing_case(dt=0.0)),
+    ("Case.dt", lambda: wing_case(dt=-0.1)),
+    ("Case.omega", lambda: wing_case(motion=f.Plunge(0.1), omega=0.0)),
+    ("Case.omega", lambda: wing_case(motion=f.Plunge(0.1), omega=-2.0)),
+    ("Plunge.amplitude", lambda: wing_case(motion=f.Plunge(float("inf")))),
+    ("Plunge.direction", lambda: wing_case(motion=f.Plunge(0.1, (0.0, 0.0, 0.0)))),
+    ("Pitch.axis", lambda: wing_case(motion=f.Pitch(0.1, (0, 0, 0), (0.0, 0.0, 0.0)))),
+    ("Flow.density", lambda: wing_case(flow=f.Flow((1.0, 0, 0), 0.0))),
+    ("Flow.velocity", lambda: wing_case(flow=f.Flow((0.0, 0.0, 0.0), 1.0))),
+    ("Flow.velocity", lambda: wing_case(flow=f.Flow((1.0, float("nan"), 0.0), 1.0))),
+    ("Reference.area", lambda: wing_case(reference=f.Reference(area=-1.0))),
+    ("Reference.up", lambda: wing_case(reference=f.Reference(up=(0.0, 0.0, 0.0)))),
+    ("Case.surfaces", lambda: f.Case(())),
+    ("RotorBlade.root_cutout", lambda: wing_case(wing=f.RotorBlade(root_cutout=1.0))),
     ("panel (", lambda: wing_case(wing=f.MeshGeometry.from_array(
         np.zeros((3, 3, 3)) + np.arange(3)[None, :, None] * np.array([0, 1.0, 0])))),
     ("mesh", lambda: wing_case(wing=f.MeshGeometry.from_array(np.zeros((3, 3))))),
     ("mesh", lambda: wing_case(wing=f.MeshGeometry.from_array(np.full((2, 2, 3), np.nan)))),
     # issue 16: types, shapes, units and ranges refused with the argument's name
-    ("surface.span = '4.0': must be a number", lambda: wing_case(wing=f.Wing(span="4.0"))),
-    ("surface.span = array([4.]): must be a single number",
+    ("Wing.span = '4.0': must be a number", lambda: wing_case(wing=f.Wing(span="4.0"))),
+    ("Wing.span = array([4.]): must be a single number",
      lambda: wing_case(wing=f.Wing(span=np.array([4.0])))),
-    ("surface.motion = 'plunge': must be a motion", lambda: wing_case(motion="plunge")),
-    ("flow.velocity = ['1', '0', '0']", lambda: wing_case(flow=f.Flow(["1", "0", "0"]))),
-    ("flow.velocity = (1e+300, 0.0, 0.0)", lambda: wing_case(flow=f.Flow((1e300, 0.0, 0.0)))),
-    ("surface.incidence = 1.5707963267948966: is 90 deg",
+    ("Surface.motion = 'plunge': must be a motion", lambda: wing_case(motion="plunge")),
+    ("Flow.velocity = ['1', '0', '0']", lambda: wing_case(flow=f.Flow(["1", "0", "0"]))),
+    ("Flow.velocity = (1e+300, 0.0, 0.0)", lambda: wing_case(flow=f.Flow((1e300, 0.0, 0.0)))),
+    ("Wing.incidence = 1.5707963267948966: is 90 deg",
      lambda: wing_case(wing=f.Wing(incidence=math.pi / 2))),
-    ("motion.amplitude = 100: is 5730 deg", lambda: wing_case(motion=f.Pitch(100))),
-    ("wake.dt = 3.14159", lambda: wing_case(motion=f.Plunge(0.1), harmonics=1,
+    ("Pitch.amplitude = 100: is 5730 deg", lambda: wing_case(motion=f.Pitch(100))),
+    ("Case.dt = 3.14159", lambda: wing_case(motion=f.Plunge(0.1), harmonics=1,
                                              dt=math.pi)),
-    ("solver.core = 0.0", lambda: wing_case(core=0.0)),
-    ("solver.core = 1e-08", lambda: wing_case(core=1e-8)),
-    ("solver.core_radius = 1e-13", lambda: wing_case(core_radius=1e-13)),
-    ("solver.core_radius = 10.0", lambda: wing_case(core_radius=10.0)),
-    ("core_length = -1.0", lambda: wing_case(core_length=-1.0)),
-    ("surface.chord_dist[1] = -0.5", lambda: wing_case(wing=f.Wing(chord_dist=(1.0, -0.5)))),
-    ("surface.twist_dist = '3 values': one per station",
+    ("Case.core = 0.0", lambda: wing_case(core=0.0)),
+    ("Case.core = 1e-08", lambda: wing_case(core=1e-8)),
+    ("Case.core_radius = 1e-13", lambda: wing_case(core_radius=1e-13)),
+    ("Case.core_radius = 10.0", lambda: wing_case(core_radius=10.0)),
+    ("Case.core_length = -1.0", lambda: wing_case(core_length=-1.0)),
+    ("Wing.chord_dist[1] = -0.5", lambda: wing_case(wing=f.Wing(chord_dist=(1.0, -0.5)))),
+    ("Wing.twist_dist = '3 values': one per station",
      lambda: wing_case(wing=f.Wing(twist_dist=(0.0, 0.1, 0.0), dist_stations=(0.0, 1.0)))),
-    ("surface.dist_stations = (0.0, 0.7, 0.5, 1.0)",
+    ("Wing.dist_stations = (0.0, 0.7, 0.5, 1.0)",
      lambda: wing_case(wing=f.Wing(twist_dist=(0.0,) * 4, dist_stations=(0.0, 0.7, 0.5, 1.0)))),
-    ("surface.twist_dist = (0.1,): a tuple of at least two",
+    ("Wing.twist_dist = (0.1,): a tuple of at least two",
      lambda: wing_case(wing=f.Wing(twist_dist=(0.1,)))),
     ("case size", lambda: wing_case(motion=f.Plunge(0.1), harmonics=100000, dt=1e-6)),
-    ("solver.harmonics = 0: a moving surface", lambda: wing_case(motion=f.Plunge(0.1))),
+    ("Case.harmonics = 0: a moving surface", lambda: wing_case(motion=f.Plunge(0.1))),
 ]
 
 
@@ -233,3 +238,34 @@ def test_user_motion_is_checked_at_every_instance():
     flat = jnp.array([1.0, 0.0, 1.0])  # the span collapses at every instance after t = 0
     with pytest.raises(FduvlmInputError, match=r"at t = 2\.0944 s panel \(0, 0\).*area"):
         check_case(case(lambda X0, t, w: jnp.where(t > 0, X0 * flat, X0)))
+
+
+def test_messages_in_the_callers_terms(tmp_path):
+    # from Python: the field of the class being validated, the case-file key in brackets
+    for geometry, want in ((f.Wing(nc=0), "invalid Wing.nc = 0: "),
+                           (f.RotorBlade(nc=0), "invalid RotorBlade.nc = 0: ")):
+        with pytest.raises(FduvlmInputError) as e:
+            wing_case(wing=geometry)
+        assert str(e.value).startswith(want)
+        assert str(e.value).endswith("(case file: surface.panels_chordwise)")
+        assert e.value.name == "surface.panels_chordwise"
+    with pytest.raises(FduvlmInputError) as e:
+        wing_case(motion=f.Pitch(float("nan")), harmonics=1)
+    assert str(e.value).startswith("invalid Pitch.amplitude = nan: ")
+    # from a case file (the reader and the CLI): the key alone, no Python name
+    with pytest.raises(FduvlmInputError) as e:
+        parse_case(toml_case(surface__panels_chordwise=0))
+    msg = str(e.value)
+    assert msg.startswith("invalid surface.panels_chordwise = 0: must be an integer >= 1")
+    assert "Wing" not in msg and "case file:" not in msg
+    assert e.value.python_name == "Wing.nc or RotorBlade.nc"
+    # and the Python context is back after the reader raised
+    with pytest.raises(FduvlmInputError, match=r"^invalid Wing\.span = -1\.0"):
+        wing_case(wing=f.Wing(span=-1.0))
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\n[surface]\nkind = "wing"\nspan = -4.0\nchord = 1.0\n',
+                    encoding="utf-8")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["run", str(path), "-o", str(tmp_path / "out"), "-q"]) == 2
+    assert "invalid surface.span = -4.0" in err.getvalue() and "Wing" not in err.getvalue()

@@ -223,3 +223,55 @@ def test_nearest_segment_equals_brute_force():
         got, e, s = nearest_segment(p, a, b)
         assert got == pytest.approx(d.min(), rel=1e-12, abs=1e-15)
         assert d[e, s] == pytest.approx(got, rel=1e-12, abs=1e-15)
+
+
+def test_a_user_geometry_subclasses_the_base_and_others_are_refused():
+    # a geometry of the user's own, written against fduvlm.Geometry (a frozen dataclass
+    # registered as a pytree: its floats are differentiable leaves), solves as the same
+    # nodes given as a MeshGeometry, and its float fields have derivatives
+    from dataclasses import dataclass
+
+    from fduvlm.core.geometry import pytree
+
+    @pytree(meta=("nc", "ns", "name"))
+    @dataclass(frozen=True)
+    class Plate(f.Geometry):
+        span: float = 4.0
+        chord: float = 1.0
+        nc: int = 1
+        ns: int = 2
+        name: str = "plate"
+
+        def nodes(self):
+            x = jnp.linspace(0.0, 1.0, self.nc + 1)[:, None] * self.chord
+            y = jnp.linspace(-0.5, 0.5, self.ns + 1)[None, :] * self.span
+            x, y = jnp.broadcast_arrays(x, y)
+            return jnp.stack([x, y, jnp.zeros_like(x)], axis=-1)
+
+    def case_of(g):
+        return f.Case((f.Surface(g, f.Steady(), "plate"),), f.Flow((10.0, 0.0, 1.0)))
+
+    plate = Plate()
+    assert plate.span_fractions().tolist() == [0.5, 0.5]  # the base's mid-span default
+    a = f.solve(case_of(plate))
+    b = f.solve(case_of(f.MeshGeometry.from_array(np.asarray(plate.nodes()))))
+    assert a.mean["CL"] == pytest.approx(b.mean["CL"], rel=1e-13)
+    assert a.mean["CL"] > 0.05
+    base = case_of(plate)  # defaults (reference, dt, rows) chosen once, then kept
+
+    def cl(s):
+        return f.solve_case(base.replace(surfaces=(
+            f.Surface(plate.replace(span=s), f.Steady(), "plate"),))).mean["CL"]
+
+    g = jax.grad(cl)(4.0)
+    h = 1e-5
+    fd = (float(cl(4.0 + h)) - float(cl(4.0 - h))) / (2 * h)
+    assert abs(float(g)) > 1e-3
+    assert float(g) == pytest.approx(fd, rel=1e-6)
+
+    class Duck:  # has nodes and validate, but is not a Geometry
+        nc, ns, name = 1, 2, "duck"
+        nodes, validate = plate.nodes, lambda self: self
+
+    with pytest.raises(f.FduvlmInputError, match=r"^invalid Surface\.geometry = .*Duck"):
+        case_of(Duck())

@@ -90,3 +90,21 @@ def test_compile_cache_is_bounded_least_recently_used_first(monkeypatch):
     exe, t = _compile.compiled(fn, (jnp.zeros(2),))  # compiled again
     assert t > 0.0 and len(_compile.CACHE) == 3
     np.testing.assert_array_equal(exe(jnp.ones(2)), [2.0, 2.0])
+
+
+def test_solve_case_validates_at_its_concrete_entry():
+    # a case whose leaves were changed without its constructor's checks (tree_map builds it
+    # from the leaves) is refused where solve_case is called concretely, naming the input;
+    # under jit the same call traces (the values are tracers, checked where they were built)
+    import pytest
+
+    import fduvlm as f
+    from fduvlm.cases import plunging_wing_case
+
+    case = plunging_wing_case(nc=1, ns=2, harmonics=1, rows=4)
+    bad = jax.tree_util.tree_map(lambda x: -x, case)
+    with pytest.raises(f.FduvlmInputError, match=r"^invalid Wing\.span = -"):
+        f.solve_case(bad)
+    cl = jax.jit(lambda c: f.solve_case(c).mean["CL"])(case)
+    assert np.isfinite(cl)
+    assert float(cl) == float(f.solve_case(case).mean["CL"])

@@ -13,6 +13,7 @@ from ..core.geometry import Wing
 from ..core.kinematics import Pitch, Plunge, Rotation, Steady, plunge_pitch
 from ..errors import (
     FduvlmInputError,
+    case_file_terms,
     check_choice,
     check_finite,
     check_int,
@@ -197,8 +198,10 @@ def _wing(s, where):
     return w
 
 
+@case_file_terms()
 def parse_case(data: dict):
-    """Build a :class:`Case` from a parsed TOML dict; returns ``(case, meta)``."""
+    """Build a :class:`Case` from a parsed TOML dict; returns ``(case, meta)``. Errors name
+    the inputs by their case-file keys."""
     _check_keys(data, TOP_KEYS, "")
     name = check_name("name", data.get("name", "case"))
     flow_t = data.get("flow", {})

@@ -18,9 +18,10 @@ from ..errors import (
     check_positive,
     check_range,
     check_vector3,
+    owned,
 )
 from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE, MAX_CORE, MIN_CORE, PRECISIONS
-from .geometry import MirrorHalf, check_mirrored, pytree, span_fractions_of
+from .geometry import Geometry, MirrorHalf, check_mirrored, pytree
 from .kinematics import Motion, Steady
 
 MAX_SPEED = 1e4  # m/s: far beyond incompressible flow, below any overflow of dt or rows
@@ -65,10 +66,11 @@ def check_size(surfaces, harmonics, rows):
 @pytree(meta=("name",))
 @dataclass(frozen=True)
 class Surface:
-    """A lifting surface: body-frame geometry plus a prescribed motion."""
+    """A lifting surface: body-frame geometry (a :class:`~fduvlm.core.geometry.Geometry`)
+    plus a prescribed motion (a :class:`~fduvlm.Motion`)."""
 
-    geometry: object
-    motion: object = Steady()
+    geometry: Geometry
+    motion: Motion = Steady()
     name: str = "surface"
 
     @property
@@ -82,9 +84,8 @@ class Surface:
         return self.geometry.ns
 
     def span_fractions(self):
-        """Spanwise collocation fractions ``[ns]`` of the geometry (eq. 4.7a); a geometry
-        without the method is collocated at mid-span."""
-        return span_fractions_of(self.geometry)
+        """Spanwise collocation fractions ``[ns]`` of the geometry (eq. 4.7a)."""
+        return self.geometry.span_fractions()
 
     def nodes_at(self, t, omega):
         """Panel nodes ``[nc+1, ns+1, 3]`` at time ``t``. The half of a mirror-symmetric
@@ -96,15 +97,15 @@ class Surface:
             return g.cut(self.motion.apply(g.full.nodes(), t, omega))
         return self.motion.apply(g.nodes(), t, omega)
 
+    @owned
     def validate(self):
         """Check that geometry and motion are fduvlm types and validate both; returns
         self or raises :class:`~fduvlm.FduvlmInputError`."""
         check_name("surface.name", self.name)
-        for attr in ("nodes", "validate"):
-            if not callable(getattr(self.geometry, attr, None)):
-                raise FduvlmInputError("surface.geometry", self.geometry,
-                                       f"must be a Wing, RotorBlade or MeshGeometry (surface "
-                                       f"{self.name!r})")
+        if not isinstance(self.geometry, Geometry):
+            raise FduvlmInputError("surface.geometry", self.geometry,
+                                   f"must be a geometry (Wing, RotorBlade, MeshGeometry or a "
+                                   f"subclass of fduvlm.Geometry; surface {self.name!r})")
         if not isinstance(self.motion, Motion):
             raise FduvlmInputError("surface.motion", self.motion,
                                    "must be a motion (Steady, Plunge, Pitch, Rotation, "

@@ -28,6 +28,7 @@ from ..errors import (
     check_range,
     check_scalar,
     check_vector3,
+    owned,
 )
 
 SPACINGS = ("uniform", "cosine")
@@ -115,10 +116,43 @@ def rotate(v, axis, angle):
     return v * c + jnp.cross(k, v) * s + k * kv * (1.0 - c)
 
 
+class Geometry:
+    """Base of every lifting-surface geometry (theory sec. 4), as :class:`~fduvlm.Motion` is
+    of the motions: ``nc`` and ``ns`` (chordwise and spanwise panels, static), ``name``,
+    ``nodes()`` the panel corner nodes ``[nc+1, ns+1, 3]`` at t = 0 in the grid convention
+    of this module, ``span_fractions()`` where each spanwise panel's collocation point lies
+    (eq. 4.7a; mid-span unless the geometry knows its spacing), ``validate()`` (checks the
+    fields, returns self) and ``replace(**fields)``. A user geometry subclasses it as a
+    frozen dataclass registered with :func:`pytree` (float fields are differentiable
+    leaves, counts and options static); :class:`~fduvlm.Surface` accepts nothing else."""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "validate" in vars(cls):  # its errors name the inputs as this class's fields
+            cls.validate = owned(vars(cls)["validate"])
+
+    def nodes(self):  # pragma: no cover - every geometry defines it
+        """Panel corner nodes ``[nc+1, ns+1, 3]`` at t = 0 (each geometry's own)."""
+        raise NotImplementedError(f"{type(self).__name__}.nodes")
+
+    def span_fractions(self):
+        """Collocation point of each spanwise panel as a fraction of its width (eq. 4.7a):
+        the geometric mid-span, ``[ns]`` of 1/2, unless the geometry knows its spacing."""
+        return np.full(self.ns, 0.5)
+
+    def validate(self):
+        """Check the fields; returns self (each geometry checks its own)."""
+        return self
+
+    def replace(self, **kw):
+        """A copy with the given fields replaced (``dataclasses.replace``)."""
+        return replace(self, **kw)
+
+
 @pytree(meta=("nc", "ns", "spacing_chord", "spacing_span", "planform", "name",
               "dist_stations"))
 @dataclass(frozen=True)
-class Wing:
+class Wing(Geometry):
     """Full-span wing, symmetric about its root chord.
 
     Parameters (SI, radians): span (full), root_chord, tip_chord (None: = root chord),
@@ -308,14 +342,9 @@ class Wing:
         zg = jnp.concatenate([jnp.zeros(1), jnp.cumsum(dz)])
         return zg[np.searchsorted(g, a)]
 
-    def replace(self, **kw):
-        """A copy with the given fields replaced (``dataclasses.replace``)."""
-        return replace(self, **kw)
-
-
 @pytree(meta=("nc", "ns", "spacing_chord", "spacing_span", "name"))
 @dataclass(frozen=True)
-class RotorBlade:
+class RotorBlade(Geometry):
     """One rotor blade in the rotor frame (axis ``e3``), at azimuth ``azimuth`` at t = 0.
 
     Radial stations from ``root_cutout * radius`` to ``radius``; chord linear from
@@ -389,11 +418,6 @@ class RotorBlade:
         glob = loc[..., :1] * e1 + loc[..., 1:2] * e2 + loc[..., 2:] * e3
         return glob + jnp.asarray(self.hub, dtype=glob.dtype)
 
-    def replace(self, **kw):
-        """A copy with the given fields replaced (``dataclasses.replace``)."""
-        return replace(self, **kw)
-
-
 def rotor_frame(axis):
     """Right-handed frame ``(e1, e2, e3)`` with ``e3`` along ``axis`` (e1 from x, else y)."""
     e3 = axis / jnp.linalg.norm(axis)
@@ -406,7 +430,7 @@ def rotor_frame(axis):
 
 @pytree(meta=("nc", "ns", "name"))
 @dataclass(frozen=True)
-class MeshGeometry:
+class MeshGeometry(Geometry):
     """A user-given node array ``[nc+1, ns+1, 3]`` (i chordwise LE->TE, j spanwise)."""
 
     points: jax.Array = field(default=None)
@@ -444,21 +468,9 @@ class MeshGeometry:
                 "the mesh with MeshGeometry.from_array)")
         return self
 
-    def span_fractions(self):
-        """A given mesh is collocated at each panel's geometric mid-span (eq. 4.7a: its
-        spacing parameter is not known)."""
-        return np.full(self.ns, 0.5)
-
     def nodes(self):
         """The given panel corner nodes ``[nc+1, ns+1, 3]``."""
         return self.points
-
-
-def span_fractions_of(geometry):
-    """Spanwise collocation fractions ``[ns]`` of a geometry (eq. 4.7a); one without the
-    method is collocated at mid-span."""
-    fr = getattr(geometry, "span_fractions", None)
-    return fr() if callable(fr) else np.full(geometry.ns, 0.5)
 
 
 SYMMETRY_TOL = 1e-9  # relative to the lattice's extent: a node and its mirror image agree
@@ -467,7 +479,7 @@ MIRROR = np.array([1.0, -1.0, 1.0])  # the reflection R about the plane y = 0 (e
 
 @pytree(meta=("upper",))
 @dataclass(frozen=True)
-class MirrorHalf:
+class MirrorHalf(Geometry):
     """The ``y >= 0`` half of a geometry symmetric about the plane ``y = 0`` (theory sec.
     3.7): what a mirror-symmetric case (``Case.symmetry = "xz"``) solves; the other half is
     its mirror image. ``full`` is the whole geometry as the user gave it (an even number of
@@ -475,7 +487,7 @@ class MirrorHalf:
     nodes ``j >= ns/2`` (True: j runs toward +y) or ``j <= ns/2``. Built by the case, not by
     users (:class:`~fduvlm.core.case.Case` wraps and unwraps its surfaces)."""
 
-    full: object = None
+    full: Geometry = None
     upper: bool = True
 
     @classmethod
@@ -523,7 +535,7 @@ class MirrorHalf:
 
     def span_fractions(self):
         """The full geometry's collocation fractions (eq. 4.7a) of the half's panels."""
-        f = np.asarray(span_fractions_of(self.full))
+        f = np.asarray(self.full.span_fractions())
         h = self.full.ns // 2
         return f[h:] if self.upper else f[:h]
 

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import FduvlmInputError, check_angle, check_finite, check_vector3
+from ..errors import FduvlmInputError, check_angle, check_finite, check_vector3, owned
 from . import harmonic
 from .geometry import pytree, rotate
 
@@ -26,6 +26,11 @@ class Motion:
     ``moving`` (a property) says whether the surface moves, ``validate()`` checks the fields
     and returns the motion. Every float field is a differentiable leaf; counts, callables and
     options are static."""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "validate" in vars(cls):  # its errors name the inputs as this class's fields
+            cls.validate = owned(vars(cls)["validate"])
 
     @property
     def moving(self) -> bool:

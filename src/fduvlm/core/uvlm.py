@@ -8,8 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import jax
 import jax.numpy as jnp
 
+from ..errors import _is_traced
 from . import harmonic
 from .bound_mesh import bound_states
 from .geometry import pytree
@@ -79,11 +81,25 @@ def loads(case, top, geo, geo_dot, wake, W, G):
     return Gw, force, moment, coefficients(case, force, moment, power)
 
 
+def entry_is_concrete(case) -> bool:
+    """True when no leaf of ``case`` is a JAX tracer: the non-traced entry of a solve, where
+    the values can be checked."""
+    return not any(_is_traced(x) for x in jax.tree_util.tree_leaves(case))
+
+
 def solve_case(case, wake=None) -> Solution:
     """Solve a :class:`~fduvlm.core.case.Case` (jit-able, differentiable); ``wake[M, Nw, 3]``
     replaces the case's wake geometry when given (see :func:`assemble`). A rotor with an
     inflow wake model (theory sec. 15) is solved with its wake consistent with its thrust:
-    the root of eq. 15.5 (secant iterations, each a solve; implicit-function derivatives)."""
+    the root of eq. 15.5 (secant iterations, each a solve; implicit-function derivatives).
+
+    Called with a concrete case (not under ``jax.jit``/``jax.grad``), it validates the case
+    first (:meth:`Case.validate`, numpy, about a millisecond) and raises
+    :class:`~fduvlm.FduvlmInputError` naming a bad input; under a trace the values are
+    tracers and were checked where the case was built. :func:`fduvlm.solve` checks more
+    (the lattice at every instance, the wake's proximity)."""
+    if entry_is_concrete(case):
+        case.validate()
     thrust = None
     if wake is None and case.wake_shape is None and case.wake_model != "freestream":
         from .inflow import wake_thrust

@@ -22,7 +22,6 @@ import numpy as np
 import fduvlm
 from fduvlm.casadi import coefficient_function
 from fduvlm.cases import plunging_wing_case
-from fduvlm.core.kinematics import plunge_pitch
 from fduvlm.parameters import Parameter
 
 PARAMS = (Parameter("theta", "surfaces[*].motion.motions[0].amplitude", "rad"),
@@ -32,7 +31,7 @@ PARAMS = (Parameter("theta", "surfaces[*].motion.motions[0].amplitude", "rad"),
 def make_case(span=6.0, nc=4, ns=8, harmonics=3, rows=60):
     case = plunging_wing_case(span=span, chord=1.0, amplitude=0.25, k=0.4, velocity=1.0,
                               nc=nc, ns=ns, harmonics=harmonics, rows=rows)
-    motion = plunge_pitch(0.25, 0.1, math.pi / 2, (0.25, 0.0, 0.0))
+    motion = fduvlm.plunge_pitch(0.25, 0.1, math.pi / 2, (0.25, 0.0, 0.0))
     return case.replace(surfaces=tuple(s.__class__(s.geometry, motion, s.name)
                                        for s in case.surfaces))
 

@@ -33,7 +33,6 @@ import openmdao.api as om
 import fduvlm
 from fduvlm import parameters as P
 from fduvlm.cases import rotor_case
-from fduvlm.core.wake import WakeShape
 from fduvlm.io.plots import plot_series, plot_wakes
 from fduvlm.openmdao import UVLMGroup
 from fduvlm.openmdao.n2 import n2_picture
@@ -45,7 +44,7 @@ def make_case(ns=6, rows=36, ncp=6, ncp_span=3):
     case = rotor_case(radius=0.8, chord=0.2, blades=2, pitch=math.radians(45.0), omega=10.0,
                       advance_ratio=0.313, flow="axial", nc=2, ns=ns, harmonics=2, rows=rows,
                       dt=2 * math.pi / 10.0 / 36)
-    shape = WakeShape.prescribed("cylindrical", ("Dr", "ca"), ncp=ncp, ncp_span=ncp_span)
+    shape = fduvlm.WakeShape.prescribed("cylindrical", ("Dr", "ca"), ncp=ncp, ncp_span=ncp_span)
     return case.replace(wake_shape=shape)
 
 
@@ -53,9 +52,8 @@ def build(case, maxiter=30, recorder=None, fd=False):
     prob = om.Problem(reports=False)
     prob.model.add_subsystem("uvlm", UVLMGroup(case=case, parameters=PARAMS), promotes=["*"])
     ref = fduvlm.solve_case(case)
-    from fduvlm.core.residual import objective
-
-    cp0, J0, ct0 = float(ref.mean["CP"]), float(objective(case, ref)), float(ref.mean["CT"])
+    cp0, ct0 = float(ref.mean["CP"]), float(ref.mean["CT"])
+    J0 = float(fduvlm.wake_objective(case, ref))
     prob.model.add_subsystem("design_objective", om.ExecComp(
         "f = CP_mean / cp0 + wake_objective / j0", cp0={"val": cp0, "units": None},
         j0={"val": J0}), promotes=["*"])
@@ -129,9 +127,7 @@ def main():
     after = fduvlm.solve(after_case, "optimum")
     fixed_design = fduvlm.solve(shaped(case, prob).replace(wake_shape=None),
                                 "optimum blade, prescribed wake")
-    from fduvlm.core.residual import objective
-
-    J_after = float(objective(after_case, fduvlm.solve_case(after_case)))
+    J_after = float(fduvlm.wake_objective(after_case, fduvlm.solve_case(after_case)))
     cr = om.CaseReader(str(out / "mdo_rotor.sql"))
     hist = [(float(c["CP_mean"][0]), float(c["CT_mean"][0]), float(c["wake_objective"][0]))
             for c in (cr.get_case(i) for i in cr.list_cases("driver", out_stream=None))]

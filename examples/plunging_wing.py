@@ -22,12 +22,10 @@ import numpy as np
 
 import fduvlm as f
 from fduvlm.cases import plunging_wing_case
-from fduvlm.core.wake import WakeShape
 from fduvlm.forcefree import optimize_wake
 from fduvlm.freewake import solve_free
 from fduvlm.io import write_vtk
 from fduvlm.io.plots import plot_series, plot_wakes
-from fduvlm.reference import march_results
 
 
 def main():
@@ -45,9 +43,9 @@ def main():
     runs = {}
     for label, shape in (
         ("z amplitude only (paper)",
-         WakeShape.prescribed("cartesian", ("Dz",), ncp=8, ncp_span=1)),
+         f.WakeShape.prescribed("cartesian", ("Dz",), ncp=8, ncp_span=1)),
         ("tensor product 8x4 + phase (default)",
-         WakeShape.prescribed("cartesian", ncp=8, ncp_span=4, harmonics=1)),
+         f.WakeShape.prescribed("cartesian", ncp=8, ncp_span=4, harmonics=1)),
     ):
         t0 = time.perf_counter()
         ff = optimize_wake(case, shape, method="lbfgs", maxiter=args.iterations)
@@ -55,9 +53,9 @@ def main():
     free = solve_free(case, "periodic free wake")
     fw = free.extra["wake"]
     t0 = time.perf_counter()
-    fm, _ = march_results(case, "free-wake marching", periods=6, wake="free")
+    fm, _ = f.march_results(case, "free-wake marching", periods=6, wake="free")
     t_fm = time.perf_counter() - t0
-    pm, _ = march_results(case, "prescribed marching", periods=6)
+    pm, _ = f.march_results(case, "prescribed marching", periods=6)
 
     def amp(r):
         return float(np.hypot(*np.asarray(r.fourier["CL"])[1:3]))

@@ -23,12 +23,10 @@ import numpy as np
 
 import fduvlm as f
 from fduvlm.cases import rotor_case
-from fduvlm.core.wake import WakeShape
 from fduvlm.forcefree import optimize_wake
 from fduvlm.freewake import solve_free
 from fduvlm.io import write_vtk
 from fduvlm.io.plots import plot_series, plot_wakes
-from fduvlm.reference import march_results
 
 
 def main():
@@ -46,9 +44,9 @@ def main():
     runs = {}
     for label, shape in (
         ("radial scaling only (paper)",
-         WakeShape.prescribed("cylindrical", ("Dr",), ncp=8, ncp_span=1, cluster=1.0)),
+         f.WakeShape.prescribed("cylindrical", ("Dr",), ncp=8, ncp_span=1, cluster=1.0)),
         ("tensor product 8x4 (default)",
-         WakeShape.prescribed("cylindrical", ncp=8, ncp_span=4, cluster=1.0)),
+         f.WakeShape.prescribed("cylindrical", ncp=8, ncp_span=4, cluster=1.0)),
     ):
         t0 = time.perf_counter()
         ff = optimize_wake(case, shape, method="lbfgs", maxiter=args.iterations)
@@ -57,7 +55,7 @@ def main():
     free = solve_free(case, "periodic free wake")
     fw = free.extra["wake"]
     t0 = time.perf_counter()
-    fm, _ = march_results(case, "free-wake marching", periods=8, wake="free")
+    fm, _ = f.march_results(case, "free-wake marching", periods=8, wake="free")
     t_fm = time.perf_counter() - t0
 
     print(f"{'wake':32s} {'mean CT':>10} {'J':>10} {'J0/J':>7} {'wall s':>8}")

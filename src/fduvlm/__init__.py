@@ -27,13 +27,17 @@ _NAMES = {
     "UserMotion": "core.kinematics", "plunge_pitch": "core.kinematics",
     "Solution": "core.uvlm", "solve_case": "core.uvlm",
     "FduvlmInputError": "errors",
+    "WakeShape": "core.wake", "solve_free": "freewake", "optimize_wake": "forcefree",
+    "wake_objective": "core.residual:objective", "march": "reference", "march_results": "reference",
+    "Parameter": "parameters",
 }
 
 __all__ = [
     "Case", "Flow", "Reference", "RotorReference", "Surface", "Wing", "RotorBlade",
     "Geometry", "MeshGeometry", "Motion", "Steady", "Plunge", "Pitch", "Rotation", "Compose",
     "Sampled", "UserMotion", "plunge_pitch", "Solution", "solve_case", "solve", "Results",
-    "FduvlmInputError", "__version__",
+    "FduvlmInputError", "WakeShape", "solve_free", "optimize_wake", "wake_objective", "march",
+    "march_results", "Parameter", "__version__",
 ]
 
 

@@ -6,14 +6,16 @@ from importlib import import_module
 
 def lazy_names(package: str, names: dict, namespace: dict):
     """``(__getattr__, __dir__)`` for ``package`` whose public ``names`` map to submodules
-    (``{"solve": "api"}``); a loaded value is stored in ``namespace`` (the package's
-    globals) so that it is looked up once."""
+    (``{"solve": "api"}``, or ``"module:attribute"`` where the public name differs); a
+    loaded value is stored in ``namespace`` (the package's globals) so that it is looked up
+    once."""
 
     def __getattr__(name):
         mod = names.get(name)
         if mod is None:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(import_module(f".{mod}", package), name)
+        mod, _, attr = mod.partition(":")
+        value = getattr(import_module(f".{mod}", package), attr or name)
         namespace[name] = value
         return value
 

@@ -275,3 +275,38 @@ def test_a_user_geometry_subclasses_the_base_and_others_are_refused():
 
     with pytest.raises(f.FduvlmInputError, match=r"^invalid Surface\.geometry = .*Duck"):
         case_of(Duck())
+
+
+def test_static_floats_are_exactly_the_documented_ones():
+    # every float field of the public types is a differentiable pytree leaf, except the
+    # numerical settings the README names; a new static float fails here until documented
+    import dataclasses
+    import pathlib
+
+    from fduvlm.cases import plunging_wing_case
+    from fduvlm.core import kinematics as k
+
+    case = plunging_wing_case(nc=1, ns=2, harmonics=1, rows=4).replace(
+        core_radius=1e-3, wake_core=1e-3)
+    samples = [case, case.surfaces[0], case.flow, case.reference, f.RotorReference(),
+               f.Wing(twist_dist=(0.0, 0.1), dist_stations=(0.0, 1.0)), f.RotorBlade(),
+               f.MeshGeometry.from_array(np.zeros((2, 2, 3)) + np.arange(2)[:, None, None]),
+               k.Steady(), k.Plunge(), k.Pitch(), k.Rotation(),
+               f.WakeShape.prescribed("cartesian", ncp=4)]
+
+    def floaty(v):
+        return isinstance(v, float) or (isinstance(v, tuple) and len(v) > 0 and all(
+            isinstance(x, float) for x in v))
+
+    static = {f"{type(o).__name__}.{fl.name}" for o in samples for fl in dataclasses.fields(o)
+              if floaty(getattr(o, fl.name)) and fl.name in type(o)._static_fields}
+    documented = {"Case.core", "Case.core_radius", "Case.wake_core", "Wing.dist_stations",
+                  "WakeShape.cluster"}
+    assert static == documented
+    readme = (pathlib.Path(__file__).parents[2] / "README.md").read_text(encoding="utf-8")
+    for name in documented:
+        assert f"`{name}`" in readme, name
+    # and the rest are leaves: d(mean CD)/d(Case.omega) exists on a plunging wing
+    g = jax.grad(lambda c: f.solve_case(c).mean["CD"], allow_int=True)(
+        plunging_wing_case(nc=1, ns=2, harmonics=1, rows=4))
+    assert np.isfinite(float(g.omega)) and float(g.omega) != 0.0

@@ -45,3 +45,36 @@ def test_each_openmdao_stage_wraps_the_core_module_of_its_name():
         mods = imported_modules(SRC / "openmdao" / f"{stage}.py")
         assert f"fduvlm.core.{stage}" in mods or any(
             m.startswith(f"fduvlm.core.{stage}.") for m in mods), (stage, sorted(mods))
+
+
+# studies of the core's own internals (its cost and its spectral properties), which
+# measure core functions no user calls; every other example uses the public API only
+CORE_STUDIES = {"cost_study.py", "free_wake_spectral.py", "spectral_equivalence.py",
+                "verification_plunge.py"}
+
+
+def test_examples_use_only_the_public_api():
+    import fduvlm
+
+    examples = sorted((SRC.parents[1] / "examples").glob("*.py"))
+    assert len(examples) >= 10
+    for path in examples:
+        mods = {m for m in imported_modules_of(path) if m.startswith("fduvlm")}
+        private = {m for m in mods if m.startswith("fduvlm.core") or "._" in m}
+        if path.name in CORE_STUDIES:
+            continue
+        assert not private, (path.name, sorted(private))
+    # and every name the curated top level lists resolves
+    for name in fduvlm.__all__:
+        assert getattr(fduvlm, name) is not None, name
+
+
+def imported_modules_of(path):
+    """Absolute module names a script imports (no package: no relative imports)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            out.add(node.module)
+    return out

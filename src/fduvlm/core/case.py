@@ -214,6 +214,10 @@ class Case:
     The surfaces are given whole; the case keeps their halves
     (:class:`~fduvlm.core.geometry.MirrorHalf`; the circulations, nodes and wakes of a
     solution are those of the half) and its reference is that of the whole lattice.
+
+    Differentiable (pytree leaves): ``omega``, ``dt``, ``core_length`` and every float of the
+    surfaces, flow and references. Static: the sizes and options, and the kernel settings
+    ``core``, ``core_radius`` and ``wake_core`` (each choice of core is its own program).
     """
 
     surfaces: tuple

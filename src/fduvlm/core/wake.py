@@ -132,6 +132,7 @@ class WakeShape:
                    float(cluster), harmonics)
 
     def families(self):
+        """The family names of this frame (and harmonics), e.g. ``Dx, Dy, Dz``."""
         return family_names(self.frame, self.harmonics)
 
     def at_time(self, fam, tau, omega):
@@ -152,10 +153,12 @@ class WakeShape:
         return (slice(1, None) if name.startswith("D") else slice(None)), slice(None)
 
     def free_vector(self):
+        """The free control points (the families in ``free``) as one flat vector."""
         parts = [self.control[n][self._free_slices(n)].reshape(-1) for n in self.free]
         return jnp.concatenate(parts) if parts else jnp.zeros(0)
 
     def with_free_vector(self, x):
+        """A copy with the free control points set from the flat vector ``x``."""
         ctrl = dict(self.control)
         off = 0
         for n in self.free:
@@ -167,6 +170,7 @@ class WakeShape:
         return replace(self, control=ctrl)
 
     def n_free(self):
+        """How many free control points (the length of :meth:`free_vector`)."""
         return int(self.free_vector().shape[0])
 
     # evaluation ------------------------------------------------------------------------

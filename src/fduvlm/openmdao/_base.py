@@ -125,9 +125,11 @@ class ExplicitStage(CaseStage, om.ExplicitComponent):
     component that defines ``compute_jacvec_product`` as matrix-free)."""
 
     def compute(self, inputs, outputs, discrete_inputs=None, discrete_outputs=None):
+        """The stage's outputs: its jitted ``primal``."""
         outputs.set_vals(self._evaluate(inputs))
 
     def compute_jacvec_product(self, inputs, d_inputs, d_outputs, mode, discrete_inputs=None):
+        """The jitted jvp (fwd) or vjp (rev, the linearisation kept per input point)."""
         x = tuple(inputs.values())
         if mode == "fwd":
             d_outputs.set_vals(self._products(None, x, mode, tangents=tuple(d_inputs.values())))

@@ -56,6 +56,7 @@ class CirculationComp(CaseStage, om.ImplicitComponent):
         residuals.set_vals(self._jax_fns()["primal"](*x))
 
     def apply_linear(self, inputs, outputs, d_inputs, d_outputs, d_residuals, mode):
+        """The residual's jvp (fwd) or vjp (rev) at the current point, jitted."""
         x = tuple(inputs.values()) + tuple(outputs.values())
         if mode == "fwd":
             dx = tuple(d_inputs.values()) + tuple(d_outputs.values())

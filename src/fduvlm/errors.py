@@ -54,6 +54,11 @@ PYTHON_NAMES = {
     "motion.mean": "Pitch.mean", "motion.hub": "Rotation.hub",
     "motion.motions": "Compose.motions", "motion.samples": "Sampled.samples",
     "motion.N": "Sampled.N", "motion.fn": "UserMotion.fn",
+    "wake.frame": "WakeShape.frame", "wake.control_points": "WakeShape.ncp",
+    "wake.control_points_span": "WakeShape.ncp_span", "wake.harmonics": "WakeShape.harmonics",
+    "wake.degree": "WakeShape.degree", "wake.knot_clustering": "WakeShape.cluster",
+    "wake.origin": "WakeShape.origin", "wake.axis": "WakeShape.axis",
+    "wake.families": "WakeShape.free", "wake_shape.control": "WakeShape.control",
 }
 
 
@@ -186,6 +191,19 @@ def check_positive(name: str, value, allow_zero: bool = False):
     if (v < 0) if allow_zero else (v <= 0):
         raise FduvlmInputError(name, value, "must be >= 0" if allow_zero else "must be > 0")
     return value
+
+
+def check_ramp_periods(ramp, periods, spectral: bool = True):
+    """The one check of the marching twin's start-up ramp ``solver.ramp_periods`` (the case
+    file, :func:`~fduvlm.reference.march` and :func:`~fduvlm.reference.march_results`): one
+    finite number >= 0 and, with the spectral dG/dt (which needs a periodic last period),
+    ending before the last of ``periods``; returns it."""
+    check_positive("solver.ramp_periods", ramp, allow_zero=True)
+    if spectral and isinstance(periods, int) and float(ramp) > periods - 1:
+        raise FduvlmInputError("solver.ramp_periods", ramp,
+                               f"must end before the last of the {periods} periods: the "
+                               "spectral dG/dt needs a periodic last period")
+    return ramp
 
 
 def check_range(name: str, value, lo: float, hi: float, lo_open=False, hi_open=False):

@@ -58,6 +58,27 @@ class ForceFreeResult:
         }
 
 
+def check_regularization(reg, families):
+    """The one check of ``wake.regularization`` (the case file and :func:`optimize_wake`):
+    "auto", None (no regularisation), one number (the weight of every family) or a table
+    ``{family: weight}`` of families in ``families`` with finite weights >= 0; returns
+    "auto" or a dict."""
+    if isinstance(reg, str):
+        check_choice("wake.regularization", reg, ("auto",))
+        return reg
+    if isinstance(reg, (int, float)) and not isinstance(reg, bool):
+        reg = {n: float(reg) for n in families}
+    if reg is not None and not isinstance(reg, dict):
+        raise FduvlmInputError("wake.regularization", reg,
+                               'must be "auto", a number or a table {family = weight}')
+    for k, v in (reg or {}).items():
+        check_choice("wake.regularization", k, tuple(families))
+        if (isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)
+                or v < 0):
+            raise FduvlmInputError(f"wake.regularization.{k}", v, "must be a number >= 0")
+    return dict(reg or {})
+
+
 def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
                   maxiter: int = 100, gtol: float = 1e-7, ftol: float = 1e-10,
                   reg: dict | str | None = "auto",
@@ -81,15 +102,9 @@ def optimize_wake(case, shape: WakeShape | None = None, method: str = "lbfgs",
     shape0 = case.wake_shape
     if shape0.n_free() == 0:
         raise FduvlmInputError("wake.families", shape0.free, "no free control points")
-    auto = isinstance(reg, str)
-    if auto:
-        check_choice("wake.regularization", reg, ("auto",))
-    user = {} if auto else dict(reg or {})
-    for k, v in user.items():
-        if (k not in shape0.control or isinstance(v, bool) or not isinstance(v, (int, float))
-                or not np.isfinite(v) or v < 0):
-            raise FduvlmInputError(f"wake.regularization.{k}", v,
-                                   "must name a family of the frame, with a weight >= 0")
+    reg = check_regularization(reg, tuple(shape0.control))
+    auto = reg == "auto"
+    user = {} if auto else reg
     # the weights are traced arguments of one compiled program; the set of keys is its
     # structure, so the "auto" weights can be set after a first evaluation at zero weight
     keys = sorted({k for k, v in user.items() if v > 0} | (set(shape0.free) if auto else set()))

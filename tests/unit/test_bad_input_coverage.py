@@ -73,6 +73,8 @@ HOSTS = {
     "Compose": lambda: _motion(_moving(f.Compose((f.Plunge(0.1), f.Pitch(0.05))))),
     "UserMotion": lambda: _motion(_moving(f.UserMotion(lambda X0, t, w: X0))),
     "Sampled": _sampled,
+    "WakeShape": lambda: _field(wing_case(wake_shape=f.WakeShape.prescribed(ncp=4)),
+                                "wake_shape"),
 }
 
 # what a field of the wrong kind is, where "bad" is a valid value (a free-form name)
@@ -104,7 +106,9 @@ def _build_bad(cls_name, name):
 
 def test_every_public_constructor_is_covered():
     """A public dataclass that takes user input and has no host above fails here."""
-    skip = {"Case", "Steady", "Solution", "Results"}  # Steady has no fields
+    # Steady has no fields; a Parameter is not part of a case: fduvlm.parameters.check
+    # refuses a bad one where it is used (tests/openmdao: test_bad_parameter_path)
+    skip = {"Case", "Steady", "Solution", "Results", "Parameter"}
     for n in f.__all__:
         o = getattr(f, n)
         if isinstance(o, type) and dataclasses.is_dataclass(o) and n not in skip:

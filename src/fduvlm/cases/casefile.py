@@ -19,6 +19,7 @@ from ..errors import (
     check_int,
     check_name,
     check_positive,
+    check_ramp_periods,
     check_vector3,
 )
 from .builders import default_wake, rotor_reference, rotor_surfaces, wing_reference
@@ -286,9 +287,7 @@ def parse_case(data: dict):
     check_choice("solver.method", method, ("frequency", "time-marching"))
     marching = method == "time-marching"
     periods = _int(solver, "periods", "solver", 5, 1)
-    ramp = _num(solver, "ramp_periods", "solver", 0.0)
-    if ramp < 0:
-        raise FduvlmInputError("solver.ramp_periods", ramp, "must be >= 0")
+    ramp = check_ramp_periods(_num(solver, "ramp_periods", "solver", 0.0), periods)
     if not marching:
         for k in ("periods", "ramp_periods"):
             if k in solver:
@@ -380,7 +379,7 @@ def _force_free(w, rotor_ref, surfaces, unsteady):
     in an unsteady case one shed-phase harmonic; the families of
     :func:`~fduvlm.core.wake.default_free`)."""
     from ..core.wake import FAMILIES, WakeShape, default_free, family_names
-    from ..forcefree import METHODS
+    from ..forcefree import METHODS, check_regularization
 
     frame = w.get("frame", "cylindrical" if rotor_ref is not None else "cartesian")
     check_choice("wake.frame", frame, FAMILIES)
@@ -397,8 +396,6 @@ def _force_free(w, rotor_ref, surfaces, unsteady):
     knots = w.get("knots", "clustered")
     check_choice("wake.knots", knots, ("uniform", "clustered"))
     clustering = _num(w, "knot_clustering", "wake", 1.0 if knots == "clustered" else 0.0)
-    if clustering < 0:
-        raise FduvlmInputError("wake.knot_clustering", clustering, "must be >= 0")
     if rotor_ref is not None:
         origin, axis = rotor_ref.hub, rotor_ref.axis
     else:
@@ -406,14 +403,8 @@ def _force_free(w, rotor_ref, surfaces, unsteady):
     origin = _vec(w, "origin", "wake", origin)
     reg = w.get("regularization", "auto")
     if isinstance(reg, (int, float)) and not isinstance(reg, bool):
-        reg = {n: float(reg) for n in fams}
-    if reg != "auto" and not isinstance(reg, dict):
-        raise FduvlmInputError("wake.regularization", reg,
-                               'must be "auto", a number or a table {family = weight}')
-    for k, v in (reg.items() if isinstance(reg, dict) else ()):
-        check_choice("wake.regularization", k, names)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
-            raise FduvlmInputError(f"wake.regularization.{k}", v, "must be a number >= 0")
+        reg = {n: float(reg) for n in fams}  # the case file's number: the free families
+    reg = check_regularization(reg, names)
     # L-BFGS-B: one adjoint gradient per iteration whatever the number of control points; the
     # Gauss-Newton Jacobian costs one forward pass per control point (384 on an 8 x 4 wing
     # with shed-phase parts: 20 evaluations took 67 s, 400 L-BFGS-B iterations 16 s, both to

@@ -9,7 +9,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import FduvlmInputError, check_choice, check_int, check_vector3
+from ..errors import FduvlmInputError, check_choice, check_int, check_positive, check_vector3
 from .bspline import basis
 from .geometry import pytree, rotate
 from .lattice import ring_nodes
@@ -104,20 +104,40 @@ class WakeShape:
         """D = 1, c = 0 (and every harmonic part 0): the prescribed wake, as a start.
         ``degree`` of the B-splines in wake age: default cubic, or ``ncp - 1`` if fewer than
         four control points; a degree given must lie in 1..ncp - 1."""
-        check_choice("wake.frame", frame, FAMILIES)
-        ncp = check_int("wake.control_points", ncp, 2)
-        ncp_span = check_int("wake.control_points_span", ncp_span, 1)
-        harmonics = check_int("wake.harmonics", harmonics, 0)
         if degree is None:
-            degree = min(3, ncp - 1)
-        degree = check_int("wake.degree", degree, 1)
+            degree = min(3, ncp - 1) if isinstance(ncp, int) and ncp >= 2 else 3
+        # every field but the families checked first (the default families need the frame)
+        probe = cls({}, origin, axis, frame, (), ncp, ncp_span, degree, cluster, harmonics)
+        probe.validate(controls=False)
+        free = tuple(default_free(frame, harmonics) if free is None else free)
+        ctrl = {n: jnp.full((ncp, ncp_span), reference_value(n))
+                for n in family_names(frame, harmonics)}
+        return replace(probe, control=ctrl, origin=tuple(origin), axis=tuple(axis),
+                       free=free, cluster=float(cluster)).validate()
+
+    def validate(self, controls=True):
+        """The one check of every field (``prescribed`` and :meth:`Case.validate` call it):
+        frame, control points (>= 2; span >= 1), harmonics >= 0, degree in 1..ncp - 1,
+        knot clustering finite >= 0, origin and axis 3-vectors, the free families named once
+        each from the frame's, and (``controls``) every family's control points an array
+        ``[ncp, ncp_span]``; returns self or raises :class:`~fduvlm.FduvlmInputError`."""
+        check_choice("wake.frame", self.frame, FAMILIES)
+        ncp = check_int("wake.control_points", self.ncp, 2)
+        check_int("wake.control_points_span", self.ncp_span, 1)
+        check_int("wake.harmonics", self.harmonics, 0)
+        degree = check_int("wake.degree", self.degree, 1)
         if degree > ncp - 1:
             raise FduvlmInputError("wake.degree", degree,
                                    f"must be at most control_points - 1 = {ncp - 1} (a B-spline "
                                    f"of {ncp} control points has degree <= {ncp - 1}); lower "
                                    "the degree or add control points")
-        names = family_names(frame, harmonics)
-        free = tuple(default_free(frame, harmonics) if free is None else free)
+        check_positive("wake.knot_clustering", self.cluster, allow_zero=True)
+        check_vector3("wake.origin", self.origin)
+        check_vector3("wake.axis", self.axis, nonzero=True)
+        names = family_names(self.frame, self.harmonics)
+        free = self.free
+        if not isinstance(free, tuple):
+            raise FduvlmInputError("wake.families", free, "must be a tuple of family names")
         for n in free:
             check_choice("wake.families", n, names)
         twice = sorted({n for n in free if free.count(n) > 1})
@@ -125,11 +145,16 @@ class WakeShape:
             raise FduvlmInputError("wake.families", list(free),
                                    f"lists {', '.join(twice)} more than once; name each family "
                                    "once")
-        check_vector3("wake.origin", origin)
-        check_vector3("wake.axis", axis, nonzero=True)
-        ctrl = {n: jnp.full((ncp, ncp_span), reference_value(n)) for n in names}
-        return cls(ctrl, tuple(origin), tuple(axis), frame, free, ncp, ncp_span, degree,
-                   float(cluster), harmonics)
+        if controls:
+            if not isinstance(self.control, dict):
+                raise FduvlmInputError("wake_shape.control", self.control,
+                                       "must be a dict {family: control points}")
+            for n in names:
+                c = self.control.get(n)
+                if c is None or tuple(np.shape(c)) != (ncp, self.ncp_span):
+                    raise FduvlmInputError(f"wake_shape.control[{n!r}]", c,
+                                           f"must be an array [{ncp}, {self.ncp_span}]")
+        return self
 
     def families(self):
         """The family names of this frame (and harmonics), e.g. ``Dx, Dy, Dz``."""
@@ -224,7 +249,4 @@ def check_shape_for(shape, surfaces):
         return
     if not isinstance(shape, WakeShape):
         raise FduvlmInputError("wake_shape", shape, "must be a fduvlm WakeShape or None")
-    for n in shape.families():
-        if n not in shape.control or tuple(shape.control[n].shape) != (shape.ncp, shape.ncp_span):
-            raise FduvlmInputError(f"wake_shape.control[{n!r}]", shape.control.get(n),
-                                   f"must be an array [{shape.ncp}, {shape.ncp_span}]")
+    shape.validate()

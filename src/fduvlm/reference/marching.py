@@ -38,7 +38,7 @@ from ..core.kinematics import Compose, Pitch, Plunge, Rotation, Steady, position
 from ..core.loads import coefficients, forces_and_moments
 from ..core.topology import case_topology, join_grids, segments, wake_grids
 from ..core.wake import trailing_edge
-from ..errors import FduvlmInputError, check_choice, check_int
+from ..errors import FduvlmInputError, check_choice, check_int, check_ramp_periods
 
 RIGID = (Steady, Plunge, Pitch, Rotation)
 
@@ -210,8 +210,7 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
             "the marching twin convects its prescribed wake with the freestream only: give "
             "the case inflow = 'freestream' and far_rows = 0, or march the free wake")
     case = _march_case(case, wake)
-    if ramp_periods < 0 or not math.isfinite(ramp_periods):
-        raise FduvlmInputError("solver.ramp_periods", ramp_periods, "must be >= 0")
+    check_ramp_periods(ramp_periods, periods, spectral=False)
     spp = _steps_per_period(case) if case.moving else None
     if spp is None:  # steady: march in blocks of wake_rows steps
         spp = max(case.wake_rows, 1)
@@ -286,12 +285,7 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     from ..api import UNITS, build_results, performance
 
     check_choice("solver.dgdt", dgdt, ("spectral", "backward"))
-    periods, ramp = kw.get("periods", 5), kw.get("ramp_periods", 0.0)
-    if (dgdt == "spectral" and isinstance(periods, int) and isinstance(ramp, (int, float))
-            and ramp > periods - 1):
-        raise FduvlmInputError("solver.ramp_periods", ramp,
-                               f"must end before the last of the {periods} periods: the "
-                               "spectral dG/dt needs a periodic last period")
+    check_ramp_periods(kw.get("ramp_periods", 0.0), kw.get("periods", 5), dgdt == "spectral")
     t0 = time.perf_counter()
     case = _march_case(case, kw.get("wake", "prescribed"))
     mr = march(case, **kw)

@@ -364,6 +364,14 @@ def wake_report(case, sol):
 PROXIMITY_CORES = 3.0  # a wake filament nearer than this many core radii is flagged
 
 
+def _touching(a, b, nodes, tol):
+    """Which segments ``a[S] -> b[S]`` have an end on one of ``nodes[K, 3]`` (within tol)."""
+    def on(x):
+        return (np.linalg.norm(x[:, None, :] - nodes[None], axis=-1) < tol).any(axis=1)
+
+    return on(a) | on(b)
+
+
 def wake_proximity(case, res):
     """How close the wake comes to the points where the kernel is evaluated (theory 3.2a):
     the smallest distance between any wake filament (the trailing-edge line itself, which is
@@ -371,7 +379,11 @@ def wake_proximity(case, res):
     load point (where the loads take their velocity, eq. 8.1a; zero-length ones, at a
     pointed tip, carry none and are left out), over every instance; in metres, in wake core
     radii, and where. A filament within a few core radii of such a point makes the answer
-    depend on the core model and on the wake's exact position."""
+    depend on the core model and on the wake's exact position. Left out as well: the
+    lattice's own horseshoe corners, i.e. a trailing leg leaving the trailing edge against
+    the load points of its own surface's bound segments that end on the trailing edge (the
+    corner where every vortex lattice takes its loads; a narrow tip panel puts it within a
+    few cores by construction, not because the wake came back)."""
     from .core.bound_mesh import surface_load_fractions
     from .core.influence import wake_core_sq
     from .core.lattice import grid_centroids, grid_segments, nearest_segment
@@ -380,30 +392,49 @@ def wake_proximity(case, res):
     names = [s.name for s in case.surfaces]
     fractions = [surface_load_fractions(s)[:, None] for s in case.surfaces]  # load points 8.1a
     best = None
+
+    def consider(d, i, wake_of, near):
+        nonlocal best
+        if best is None or d < best["distance_m"]:
+            best = {"distance_m": d, "core_radii": d / rc, "instance": i,
+                    "wake_of": names[wake_of], "near": names[near]}
+
     for i in range(res.time.shape[0]):
-        pts, owner = [], []
+        pts, owner, corner = [], [], []
         for k, R in enumerate(res.bound_nodes):
             a, b = grid_segments(R[i])
-            seg = np.linalg.norm(b - a, axis=-1) > 1e-9 * np.ptp(R[i].reshape(-1, 3), axis=0).max()
+            ext = np.ptp(R[i].reshape(-1, 3), axis=0).max()
+            seg = np.linalg.norm(b - a, axis=-1) > 1e-9 * ext
             # a zero-length bound segment (a pointed tip's chord line) carries no load
             t = fractions[k]
-            p = np.concatenate([grid_centroids(R[i]).reshape(-1, 3), (a + t * (b - a))[seg]])
-            pts.append(p)
-            owner += [k] * len(p)
-        wa, wb, wown = [], [], []
+            c = grid_centroids(R[i]).reshape(-1, 3)
+            pts.append(np.concatenate([c, (a + t * (b - a))[seg]]))
+            owner += [k] * len(pts[-1])
+            te = _touching(a[seg], b[seg], R[i][-1], 1e-9 * ext)
+            corner.append(np.concatenate([np.zeros(len(c), bool), te]))
+        P, owner, corner = np.concatenate(pts), np.asarray(owner), np.concatenate(corner)
+        free, legs = [], []
         for k, W in enumerate(res.wake_nodes):
             a, b = grid_segments(W[i])
             keep = np.ones(len(a), bool)
             keep[:W.shape[2] - 1] = False  # row 0's spanwise segments: the bound TE line
-            wa.append(a[keep])
-            wb.append(b[keep])
-            wown += [k] * int(keep.sum())
-        if not wown:
+            ext = np.ptp(W[i].reshape(-1, 3), axis=0).max()
+            leg = keep & _touching(a, b, W[i][0], 1e-12 * ext)  # leaving the trailing edge
+            free.append((k, a[keep & ~leg], b[keep & ~leg]))
+            legs.append((k, a[leg], b[leg]))
+        if not any(len(x[1]) for x in free + legs):
             return None
-        d, e, s = nearest_segment(np.concatenate(pts), np.concatenate(wa), np.concatenate(wb))
-        if best is None or d < best["distance_m"]:
-            best = {"distance_m": d, "core_radii": d / rc, "instance": i,
-                    "wake_of": names[wown[s]], "near": names[owner[e]]}
+        fa = [x for x in free if len(x[1])]
+        if fa:
+            wown = np.concatenate([[k] * len(a) for k, a, _ in fa]).astype(int)
+            d, e, s = nearest_segment(P, np.concatenate([x[1] for x in fa]),
+                                      np.concatenate([x[2] for x in fa]))
+            consider(d, i, wown[s], owner[e])
+        for k, a, b in legs:
+            mask = ~(corner & (owner == k))  # not this surface's own horseshoe corners
+            if len(a) and mask.any():
+                d, e, _ = nearest_segment(P[mask], a, b)
+                consider(d, i, k, owner[mask][e])
     best["core_radius_m"] = rc
     best["flagged"] = bool(best["core_radii"] < PROXIMITY_CORES)
     return best

@@ -125,3 +125,29 @@ def test_near_field_induced_drag_converges_with_the_lift():
     cosine = surface_load_fractions(f.Surface(f.Wing(nc=2, ns=6, spacing_span="cosine")))
     np.testing.assert_allclose(cosine[:6], f.Wing(ns=6, spacing_span="cosine").span_fractions())
     assert np.all(cosine[3 * 6:] == 0.5) and abs(cosine[0] - 0.5) > 0.01  # chordwise: mid
+
+
+def test_proximity_check_flags_a_wake_through_another_surface_not_the_lattices_own_corners():
+    """Theory 3.2a: the built-in elliptic wing's narrow tip panel puts a bound trailing-edge
+    segment's load point 3.0 core radii from the trailing leg leaving its own end (the
+    horseshoe corner every lattice loads at): not flagged (5.9 core radii to the nearest other
+    filament). A tail in the plane of a wing's flat wake, on the same span stations, has the
+    wing's trailing legs on its own chordwise segments: flagged, naming both."""
+    import warnings
+
+    from fduvlm.cases import load_case
+    from fduvlm.cases.builtin import builtin_case_path
+
+    case, _ = load_case(builtin_case_path("elliptic_wing"))
+    prox = f.solve(case).extra["proximity"]
+    assert not prox["flagged"] and prox["core_radii"] > 5.0, prox
+    wing = f.Wing(span=4.0, root_chord=1.0, nc=2, ns=4, name="wing")
+    tail = f.Wing(span=4.0, root_chord=1.0, nc=2, ns=4, origin=(3.0, 0.0, 0.0), name="tail")
+    tandem = f.Case((f.Surface(wing, name="wing"), f.Surface(tail, name="tail")),
+                    f.Flow((10.0, 0.0, 0.0)))
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        prox = f.solve(tandem).extra["proximity"]
+    assert prox["flagged"] and prox["wake_of"] == "wing" and prox["near"] == "tail", prox
+    assert prox["distance_m"] < 1e-9
+    assert any("passes" in str(x.message) for x in w)

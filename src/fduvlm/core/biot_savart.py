@@ -157,13 +157,20 @@ def segment_kernel(p, a, b, rc2):
 
 
 MAX_CHUNK = 128  # larger chunks fall out of cache (measured in benchmarks/)
+# point-segment pairs per chunk: the reverse pass keeps about 17 arrays of one chunk's pairs
+# (the tangent's coefficients, eq. 3.5), 9 MB at 2**16 pairs; more fall out of cache. Measured
+# (benchmarks/bench_chunk_size.py): the best chunk held 4-8 points of 11k segments and 16-32
+# points of 2.9k segments, 44k-93k pairs either way
+CHUNK_PAIRS = 2**16
 
 
 def chunk_size(n_points: int, n_segments: int, budget: int = DEFAULT_BUDGET,
                floats_per_pair: int = 24) -> int:
-    """Points per chunk so that ``chunk * n_segments * floats_per_pair * 8 <= budget``
-    (at most ``MAX_CHUNK``)."""
+    """Points per chunk: ``chunk * n_segments * floats_per_pair * 8 <= budget`` (memory),
+    ``chunk * n_segments <= CHUNK_PAIRS`` (cache) and at most ``MAX_CHUNK``; at least 1."""
     c = budget // max(1, n_segments * floats_per_pair * 8)
+    if CHUNK_PAIRS:
+        c = min(c, CHUNK_PAIRS // max(1, n_segments))
     return int(max(1, min(n_points, c, MAX_CHUNK)))
 
 

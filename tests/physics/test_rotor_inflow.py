@@ -135,6 +135,8 @@ def test_auto_rule_picks_the_wake_model():
     assert model(0.313) == "freestream"  # the paper's rotor: unchanged
     assert model(0.0) == model(0.1) == "landgrebe"
     assert model(0.1, "edgewise") == "momentum"
+    assert model(0.02, "edgewise") == "blended"  # eq. 15.7a: 0 < mu < 0.05
+    assert model(0.05, "edgewise") == "momentum"
     assert model(-0.5) == "freestream"  # fast descent: the freestream takes the wake up
     with pytest.raises(FduvlmInputError, match="Flow.velocity.*vortex-ring"):
         rotor_case(advance_ratio=-0.05, rows=4)
@@ -166,3 +168,47 @@ def test_zero_harmonics_on_a_moving_wing_is_refused():
     rotor_case(advance_ratio=0.313, harmonics=0, rows=4).validate()
     with pytest.raises(FduvlmInputError, match="solver.harmonics"):
         rotor_case(advance_ratio=0.1, flow="edgewise", harmonics=0, rows=4).validate()
+
+
+def _edgewise(mu, inflow="auto"):
+    """Issue 16's minimal edgewise rotor (4 blades, R = 1 m, c/R = 0.1, theta 8 deg, cut-out
+    0.2, Omega = 20 rad/s, 3 x 3 panels, N = 1, 72 rows)."""
+    return rotor_case(radius=1.0, chord=0.1, blades=4, pitch=math.radians(8.0), omega=OMEGA,
+                      advance_ratio=mu, flow="edgewise", nc=3, ns=3, harmonics=1, rows=72,
+                      inflow=inflow)
+
+
+@pytest.mark.slow
+def test_thrust_is_smooth_where_auto_passes_from_landgrebe_to_momentum():
+    """Eq. 15.7a: "auto" passed from Landgrebe's wake to the momentum wake at mu = 0.05 with
+    a jump of 8% in CT (9.69e-3 -> 8.92e-3 between mu 0.045 and 0.05 on this rotor), and
+    Landgrebe's hover wake drifting edgewise is erratic (CT 9.8e-3, 1.9e-3, 9.4e-3 at mu
+    0.04, 0.05, 0.06). The blend over 0 < mu < 0.05 is continuous: it equals Landgrebe at
+    mu = 0 and the momentum wake at 0.05, CT is monotone across the band and continuous at
+    both of its ends (the old switch: 0.0499 -> 0.0501 moves CT by < 1e-3 of itself; it
+    jumped 8%), and its derivative in the speed is the implicit-function one (FD to 1e-5)."""
+    mus = [0.0, 0.001, 0.01, 0.025, 0.0499, 0.0501]
+    ct = dict(zip(mus, (f.solve(_edgewise(mu)).mean["CT"] for mu in mus), strict=True))
+    assert [_edgewise(mu).wake_model for mu in (0.0, 0.03, 0.05)] == [
+        "landgrebe", "blended", "momentum"]
+    band = [ct[mu] for mu in mus[:5]]
+    assert all(b > a for a, b in zip(band[:-1], band[1:], strict=True)), ct  # monotone
+    assert abs(ct[0.0501] - ct[0.0499]) < 1e-3 * ct[0.0499], ct
+    assert abs(ct[0.001] - ct[0.0]) < 1e-2 * ct[0.0], ct
+    # the blend's ends are the two models
+    hover = f.solve(_edgewise(0.0, "blended")).mean["CT"]
+    assert hover == pytest.approx(f.solve(_edgewise(0.0, "landgrebe")).mean["CT"], rel=1e-10)
+    edge = f.solve(_edgewise(0.05, "blended")).mean["CT"]
+    assert edge == pytest.approx(f.solve(_edgewise(0.05, "momentum")).mean["CT"], rel=1e-12)
+    # d CT / d (advance speed) through the weight and the thrust root
+    base = _edgewise(0.025)
+
+    @jax.jit
+    def ct_of(v):
+        return f.solve_case(base.replace(flow=f.Flow((v, 0.0, 0.0)), wake_model="blended",
+                                         far_rows=base.far_rows)).mean["CT"]
+
+    v0, h = float(base.flow.velocity[0]), 1e-4
+    g = float(jax.grad(ct_of)(v0))
+    fd = (float(ct_of(v0 + h)) - float(ct_of(v0 - h))) / (2 * h)
+    assert abs(g - fd) < 1e-5 * abs(fd), (g, fd)

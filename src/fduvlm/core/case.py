@@ -199,7 +199,8 @@ class Case:
     choose them (:mod:`fduvlm.core.defaults`: the reference from the geometry, the wake panel
     as long as the chordwise panel, the wake long enough for the case). ``inflow`` picks the
     rotor wake model (theory sec. 15): ``"auto"`` (the rule of eq. 15.7), ``"freestream"``
-    (the prescribed wake of eq. 6.1), ``"landgrebe"`` or ``"momentum"``; ``wake_model`` is
+    (the prescribed wake of eq. 6.1), ``"landgrebe"``, ``"momentum"`` or ``"blended"`` (eq.
+    15.7a); ``wake_model`` is
     the model it resolved to. ``far_rows`` rows of far wake, ``far_step`` steps apart, follow
     the ``wake_rows`` rows of an inflow model (None: 10 revolutions, eq. 15.6). ``devices``:
     how many devices the instances are sharded over (theory sec. 16; None: all that help,

@@ -10,7 +10,10 @@ for a thrust coefficient ``c`` (eq. 15.1-15.4):
   passage and ``k2`` beyond it, the inboard sheet descending in proportion to ``r/R``;
 * ``"momentum"`` (edgewise / skewed flight, and the free wake's start, eq. 14.8): uniform
   Glauert inflow ``v_i = c (Omega R)^2 / (2 sqrt(V_p^2 + (V_c + v_i)^2))``, developing to
-  ``2 v_i`` below the disk, with stream-tube contraction.
+  ``2 v_i`` below the disk, with stream-tube contraction;
+* ``"blended"`` (the band ``TRANSITION`` of advance ratios between the two, eq. 15.7a): both
+  displacements weighted by a smooth step in ``mu``, so that the thrust is continuous (and
+  differentiable) in the advance ratio where ``"auto"`` passes from one model to the other.
 
 ``c`` is the root of ``g(c) = c - CT(c)`` (eq. 15.5), the thrust of the harmonic solve on the
 wake built for ``c``: found by the secant method and differentiated by the implicit function
@@ -28,7 +31,8 @@ import numpy as np
 from . import harmonic
 from .wake import prescribed_wake, wake_ages
 
-MODELS = ("auto", "freestream", "landgrebe", "momentum")
+MODELS = ("auto", "freestream", "landgrebe", "momentum", "blended")
+TRANSITION = (0.0, 0.05)  # advance ratios of the Landgrebe-to-momentum blend (eq. 15.7a)
 LANDGREBE_A = 0.78  # Landgrebe (1972), tip-vortex contraction asymptote r/R
 DEFAULT_FAR_REVOLUTIONS = 10  # far wake of an inflow model (eq. 15.6), in revolutions
 DEFAULT_FAR_STEP = 3  # far rows are far_step steps apart
@@ -54,7 +58,9 @@ def choose(case):
     """The wake model that ``inflow = "auto"`` stands for (eq. 15.7): wings and rotors whose
     freestream carries the wake at least one radius along the axis per revolution
     (``2 pi lambda_c >= 1``) keep the prescribed (freestream) wake; slower axial flight gets
-    Landgrebe's wake (``mu < 0.05``) and edgewise flight the momentum wake. A rotor in slow
+    Landgrebe's wake at ``mu = 0``, edgewise flight the momentum wake (``mu >= 0.05``) and
+    the band between their blend (eq. 15.7a); descent at ``mu >= 0.05`` the momentum wake.
+    A rotor in slow
     descent (``-1 < 2 pi lambda_c < 0``: the vortex-ring state, where neither model holds)
     is refused with what to set."""
     from ..errors import FduvlmInputError
@@ -74,7 +80,9 @@ def choose(case):
             "own wake (vortex-ring state): no prescribed wake represents it. Set "
             "inflow = 'freestream' to accept the freestream-convected wake, or solve the "
             "periodic free wake (wake model 'free')")
-    return "landgrebe" if mu < 0.05 else "momentum"
+    if lam_c < 0 or mu >= TRANSITION[1]:
+        return "momentum"
+    return "landgrebe" if mu <= TRANSITION[0] else "blended"
 
 
 def default_far_rows(case, model):
@@ -117,12 +125,13 @@ def blade_twist_deg(case):
     return jnp.degrees(getattr(case.surfaces[0].geometry, "twist", 0.0))
 
 
-def displaced(case, times, kappa, depth, radial_descent=False):
+def displaced(case, times, kappa, depth, radial_depth=None):
     """The prescribed wake of every surface with the rotor's inflow (eq. 15.1): a node of
     age ``a`` (steps) keeps its freestream path, its distance from the hub line that moves
-    with the in-plane freestream is scaled by ``kappa[a]`` and it is moved ``depth[a]``
-    along ``-axis`` (times ``r / R`` for ``radial_descent``, Landgrebe's inboard sheet).
-    ``kappa, depth [nw+1]``; returns nodes ``[M, Nw, 3]``."""
+    with the in-plane freestream is scaled by ``kappa[a]`` and it is moved
+    ``depth[a] + radial_depth[a] r / R`` along ``-axis`` (``radial_depth``: Landgrebe's
+    inboard sheet, descending in proportion to its radius).
+    ``kappa, depth, radial_depth [nw+1]``; returns nodes ``[M, Nw, 3]``."""
     o, e, _, v_p = rotor_axes(case)
     ages = jnp.asarray(wake_ages(case))
     R = case.rotor.radius
@@ -134,8 +143,9 @@ def displaced(case, times, kappa, depth, radial_descent=False):
         a = jnp.sum(q * e, -1, keepdims=True)
         perp = q - a * e
         d = depth[None, :, None, None]
-        if radial_descent:
-            d = d * jnp.linalg.norm(perp, axis=-1, keepdims=True) / R
+        if radial_depth is not None:
+            r = jnp.linalg.norm(perp, axis=-1, keepdims=True) / R
+            d = d + radial_depth[None, :, None, None] * r
         x = o + drift + kappa[None, :, None, None] * perp + (a - d) * e
         out.append(x.reshape(times.shape[0], -1, 3))
     return jnp.concatenate(out, axis=1)
@@ -212,13 +222,30 @@ def momentum_wake(case, v_i):
     return displaced(case, times, kappa, depth)
 
 
+def landgrebe_weight(case):
+    """Weight of Landgrebe's wake in the blend (eq. 15.7a): 1 at ``mu <= TRANSITION[0]``, 0
+    at ``mu >= TRANSITION[1]``, the smooth step ``1 - s^2 (3 - 2 s)`` of
+    ``s = (mu - mu_0) / (mu_1 - mu_0)`` between (continuous slope at both ends); traced."""
+    _, _, _, v_p = rotor_axes(case)
+    mu = jnp.sqrt(jnp.sum(v_p**2) + _TINY**2) / (jnp.abs(case.omega) * case.rotor.radius)
+    lo, hi = TRANSITION
+    s = jnp.clip((mu - lo) / (hi - lo), 0.0, 1.0)
+    return 1.0 - s * s * (3.0 - 2.0 * s)
+
+
 def inflow_wake(case, times, c):
-    """Wake nodes ``[M, Nw, 3]`` of the case's inflow model for thrust coefficient ``c``."""
+    """Wake nodes ``[M, Nw, 3]`` of the case's inflow model for thrust coefficient ``c``:
+    Landgrebe's (eq. 15.2), the momentum wake (15.3-15.4) or their blend (15.7a)."""
+    if case.wake_model == "momentum":
+        kappa, depth = momentum_shape(case, glauert_inflow(case, c))
+        return displaced(case, times, kappa, depth)
+    kl, dl = landgrebe_shape(case, c)
     if case.wake_model == "landgrebe":
-        kappa, depth = landgrebe_shape(case, c)
-        return displaced(case, times, kappa, depth, radial_descent=True)
-    kappa, depth = momentum_shape(case, glauert_inflow(case, c))
-    return displaced(case, times, kappa, depth)
+        return displaced(case, times, kl, jnp.zeros_like(dl), radial_depth=dl)
+    km, dm = momentum_shape(case, glauert_inflow(case, c))
+    w = landgrebe_weight(case)
+    return displaced(case, times, w * kl + (1.0 - w) * km, (1.0 - w) * dm,
+                     radial_depth=w * dl)
 
 
 # --- the consistent thrust (eq. 15.5) -----------------------------------------------------

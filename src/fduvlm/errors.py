@@ -62,6 +62,10 @@ PYTHON_NAMES = {
 }
 
 
+# inputs that exist in Python only (no case-file key): named by their Python name alone
+PYTHON_ONLY = {"parameter.name": "Parameter.name", "parameter.path": "Parameter.path",
+               "parameter.units": "Parameter.units", "parameter.shape": "Parameter.shape"}
+
 _TERMS = contextvars.ContextVar("fduvlm_terms", default="python")
 _OWNER = contextvars.ContextVar("fduvlm_owner", default=())
 
@@ -107,7 +111,7 @@ def _key(name: str) -> str:
 def python_name(name: str) -> str | None:
     """The Python name of the input with case-file key ``name`` in the current context: the
     one of the class being validated, else all of them (``a or b``); None if none is known."""
-    py = PYTHON_NAMES.get(_key(name))
+    py = PYTHON_NAMES.get(_key(name)) or PYTHON_ONLY.get(_key(name))
     if py is None:
         return None
     index = re.search(r"((?:\[\d+\])+)$", re.sub(r" \([^)]*\)$", "", name))
@@ -132,7 +136,9 @@ class FduvlmInputError(ValueError):
         self.value = value
         self.allowed = allowed
         self.python_name = python_name(name)
-        if self.python_name and _TERMS.get() == "python":
+        if _key(name) in PYTHON_ONLY:
+            msg = f"invalid {self.python_name} = {value!r}: {allowed}"
+        elif self.python_name and _TERMS.get() == "python":
             msg = f"invalid {self.python_name} = {value!r}: {allowed} (case file: {name})"
         else:
             msg = f"invalid {name} = {value!r}: {allowed}"

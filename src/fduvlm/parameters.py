@@ -33,6 +33,35 @@ class Parameter:
     units: str | None = None
     shape: tuple = ()
 
+    def validate(self):
+        """Check the name (a Python identifier: it names an OpenMDAO input), the path (a
+        string; where it leads is checked against a case by :func:`check`), the units (None
+        or a unit OpenMDAO knows, where OpenMDAO is installed) and the shape (a tuple of
+        positive integers); returns self or raises :class:`~fduvlm.FduvlmInputError`."""
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise FduvlmInputError("parameter.name", self.name,
+                                   "must be a Python identifier (it names an OpenMDAO input)")
+        if not isinstance(self.path, str) or not self.path:
+            raise FduvlmInputError("parameter.path", self.path, "must be a path into the case, "
+                                   "e.g. 'surfaces[0].geometry.twist'")
+        if self.units is not None:
+            if not isinstance(self.units, str):
+                raise FduvlmInputError("parameter.units", self.units,
+                                       "must be an OpenMDAO unit string or None")
+            try:
+                from openmdao.utils.units import valid_units
+            except ImportError:  # pragma: no cover - without OpenMDAO units are not used
+                valid_units = None
+            if valid_units is not None and not valid_units(self.units):
+                raise FduvlmInputError("parameter.units", self.units,
+                                       "must be a unit OpenMDAO knows ('rad', 'deg', 'm', "
+                                       "'m/s', 'rad/s', ...) or None")
+        if not (isinstance(self.shape, tuple) and all(
+                isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in self.shape)):
+            raise FduvlmInputError("parameter.shape", self.shape,
+                                   "must be a tuple of positive integers (() for a scalar)")
+        return self
+
 
 # common parameters with their units (paths as the builders lay cases out)
 def pitch(name="pitch"):
@@ -206,10 +235,11 @@ def apply(case, params, values):
 
 def check(case, params):
     """Validate names and paths; returns the initial values (list of numpy arrays)."""
-    names = [p.name for p in params]
-    if len(set(names)) != len(names):
-        raise FduvlmInputError("parameters", names, "distinct names")
     for p in params:
         if not isinstance(p, Parameter):
             raise FduvlmInputError("parameters", p, "fduvlm.parameters.Parameter entries")
+        p.validate()
+    names = [p.name for p in params]
+    if len(set(names)) != len(names):
+        raise FduvlmInputError("parameters", names, "distinct names")
     return [value_of(case, p) for p in params]

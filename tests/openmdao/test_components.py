@@ -110,7 +110,7 @@ def test_wing_parameters_with_units(om_wing):
 
 
 def test_bad_parameter_path(om_wing):
-    with pytest.raises(FduvlmInputError, match="parameter.path"):
+    with pytest.raises(FduvlmInputError, match="Parameter.path"):
         problem(om_wing, (P.Parameter("x", "surfaces[*].geometry.no_such_thing"),))
     with pytest.raises(FduvlmInputError, match="index below"):
         problem(om_wing, (P.Parameter("x", "surfaces[3].geometry.span", "m"),))

@@ -106,13 +106,27 @@ def _build_bad(cls_name, name):
 
 def test_every_public_constructor_is_covered():
     """A public dataclass that takes user input and has no host above fails here."""
-    # Steady has no fields; a Parameter is not part of a case: fduvlm.parameters.check
-    # refuses a bad one where it is used (tests/openmdao: test_bad_parameter_path)
-    skip = {"Case", "Steady", "Solution", "Results", "Parameter"}
+    skip = {"Case", "Steady", "Solution", "Results"}  # Steady has no fields
     for n in f.__all__:
         o = getattr(f, n)
         if isinstance(o, type) and dataclasses.is_dataclass(o) and n not in skip:
-            assert n in HOSTS, f"{n}: add a host for its bad-input rows"
+            assert n in HOSTS or n in NOT_IN_A_CASE, f"{n}: add a host for its bad-input rows"
+
+
+# public constructors that are not part of a case, with the check that refuses them
+NOT_IN_A_CASE = {"Parameter": "fduvlm.parameters.check (OpenMDAO and casadi adapters)"}
+
+
+@pytest.mark.parametrize("name", [fl.name for fl in dataclasses.fields(f.Parameter)])
+def test_parameter_argument_of_the_wrong_kind_is_refused(name):
+    from fduvlm import parameters
+
+    value = BAD_VALUE.get(name, BAD)
+    bad = dataclasses.replace(parameters.twist(), **{name: value})
+    with pytest.raises(FduvlmInputError) as e:
+        parameters.check(wing_case(), (bad,))
+    msg = str(e.value)
+    assert f"Parameter.{name}" in msg and repr(value) in msg, msg
 
 
 @pytest.mark.parametrize("cls_name,name", _constructor_rows(),

@@ -82,7 +82,7 @@ def choose(case):
             "periodic free wake (wake model 'free')")
     if lam_c < 0 or mu >= TRANSITION[1]:
         return "momentum"
-    return "landgrebe" if mu <= TRANSITION[0] else "blended"
+    return "landgrebe" if mu <= TRANSITION[0] + 1e-9 else "blended"  # round-off: axial
 
 
 def default_far_rows(case, model):

@@ -230,6 +230,8 @@ def apply(case, params, values):
         if isinstance(_get(case, parts), tuple):  # vectors are tuples of floats in a case
             v = tuple(v[i] for i in range(v.shape[0]))
         case = _set(case, parts, v)
+    if any(p.path.startswith("surfaces") for p in params):  # motions may differ now (7.5a)
+        case = dataclasses.replace(case, rigid_motion=None)
     return case
 
 

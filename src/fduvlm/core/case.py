@@ -181,7 +181,7 @@ SYMMETRIES = ("none", "xz")  # xz: mirror symmetry about the plane y = 0 (theory
 
 @pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "precision",
               "inflow", "wake_model", "far_rows", "far_step", "devices", "symmetry",
-              "wake_core"))
+              "wake_core", "rigid_motion"))
 @dataclass(frozen=True)
 class Case:
     """A periodic UVLM case.
@@ -212,6 +212,10 @@ class Case:
     the same answer as the whole lattice, with half the unknowns and half the interactions.
     ``wake_core`` (left out: the bound core) is the wake segments' own core, a fraction of
     ``core_length`` like ``core`` (theory eq. 3.2c: a tip vortex's physical core).
+    ``rigid_motion`` (found when the case is built; :meth:`replace` with new surfaces finds it
+    again) says whether every surface moves by one and the same rigid motion, so that the
+    bound AIC is one matrix for all instances (theory eq. 7.5a); it is static, so that a
+    rotor jitted with its case as the argument keeps it.
     The surfaces are given whole; the case keeps their halves
     (:class:`~fduvlm.core.geometry.MirrorHalf`; the circulations, nodes and wakes of a
     solution are those of the half) and its reference is that of the whole lattice.
@@ -242,12 +246,17 @@ class Case:
     devices: int | None = None
     symmetry: str = "none"
     wake_core: float | None = None
+    rigid_motion: bool | None = None
 
     def __post_init__(self):
         if not (isinstance(self.surfaces, tuple) and self.surfaces
                 and all(isinstance(s, Surface) for s in self.surfaces)):
             return  # validate() names what is wrong
         set_ = object.__setattr__
+        if self.rigid_motion is None:  # static: kept when jit traces the leaves (eq. 7.5a)
+            from .kinematics import same_rigid_motion
+
+            set_(self, "rigid_motion", same_rigid_motion(s.motion for s in self.surfaces))
         for k in ("harmonics", "wake_rows", "far_rows", "far_step", "memory_budget"):
             v = getattr(self, k)
             if isinstance(v, float) and v.is_integer():
@@ -364,6 +373,8 @@ class Case:
                 kw["wake_model"] = None
                 if "far_rows" not in kw:
                     kw["far_rows"] = None
+        if "surfaces" in kw and "rigid_motion" not in kw:  # found again (eq. 7.5a)
+            kw["rigid_motion"] = None
         if "wake_shape" in kw and "far_rows" not in kw:  # a shaped wake has no far rows
             kw["far_rows"] = 0 if kw["wake_shape"] is not None else None
         return replace(self, **kw)

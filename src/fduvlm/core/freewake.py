@@ -31,7 +31,7 @@ from ..errors import FduvlmInputError
 from . import harmonic
 from .geometry import rotate
 from .inflow import momentum_wake, rotor_axes
-from .influence import lattice_velocity
+from .influence import lattice_velocity, shares_bound_factor
 from .solve import harmonic_solve
 from .topology import case_topology, join_grids, wake_grids
 from .uvlm import assemble, shed_circulation, solve_case
@@ -215,7 +215,7 @@ def state(case, Y, far_rows=0):
     s = assemble(ce, wake=Xe)
     top = s["top"]
     te = jnp.asarray(top.te)
-    G = harmonic_solve(s["A"], s["C"], te, s["b"], ce.devices)
+    G = harmonic_solve(s["A"], s["C"], te, s["b"], ce.devices, shares_bound_factor(ce))
     Gw = shed_circulation(s["W"], G, te)
     M = X.shape[0]
     v = lattice_velocity(ce, top, X, s["geo"]["nodes"], Xe, G, Gw.reshape(M, -1))

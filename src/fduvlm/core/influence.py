@@ -101,13 +101,43 @@ def lattice_velocity(case, top: Topology, points, bound_nodes, wake_nodes, G, Gw
         rc2)
 
 
-def influence(case, top: Topology, geo, wnodes, W):
+def shares_bound_aic(case) -> bool:
+    """True if the bound AIC is the same matrix at every instance (theory 7.5a): more than
+    one instance and every surface moved by one and the same rigid motion
+    (:func:`~fduvlm.core.kinematics.same_rigid_motion`) - a plunging or pitching wing, a
+    rotor's blades turning together. The normal wash of ring ``q`` at collocation point
+    ``p`` depends only on their relative position and orientation, which a rigid motion of
+    the whole lattice keeps."""
+    from .kinematics import same_rigid_motion
+
+    return case.harmonics > 0 and same_rigid_motion(s.motion for s in case.surfaces)
+
+
+def shares_bound_factor(case) -> bool:
+    """True if the bound AIC was found the same at every instance on the concrete case
+    (``Case.rigid_motion``, theory 7.5a) but is built per instance here - several surfaces
+    whose motions are different tracers under a trace, each differentiable on its own - so
+    that the harmonic solve may factorise ``A_0`` once (checked against every ``A_i``) while
+    the operator and its derivatives keep every ``A_i``."""
+    return case.harmonics > 0 and bool(case.rigid_motion) and not shares_bound_aic(case)
+
+
+def influence(case, top: Topology, geo, wnodes, W, share=True):
     """Bound AIC ``A[M, P, P]`` and folded wake influence ``C[M, P, M, nte]`` (eq. 7.1-7.2),
-    all instances in one chunked map (with the mirror image of a symmetric case, eq. 3.7)."""
+    all instances in one chunked map (with the mirror image of a symmetric case, eq. 3.7).
+    With ``share`` and a lattice that moves rigidly (:func:`shares_bound_aic`, theory 7.5a)
+    the bound AIC is built once, at the first instance, and returned as ``A[1, P, P]``: the
+    harmonic solve (:func:`~fduvlm.core.solve.harmonic_solve`) takes it as every
+    instance's."""
     nte, nw = top.nte, top.nw
     ab, bb = segments(geo["nodes"], top.bound)
     aw, bw = segments(wnodes, top.wake)
-    A = normalwash(case, geo["colloc"], geo["normal"], ab, bb, top.bound.rings_from_segments)
+    if share and shares_bound_aic(case):
+        A = normalwash(case, geo["colloc"][:1], geo["normal"][:1], ab[:1], bb[:1],
+                       top.bound.rings_from_segments)
+    else:
+        A = normalwash(case, geo["colloc"], geo["normal"], ab, bb,
+                       top.bound.rings_from_segments)
 
     def fold(r, W_i):  # [c, nw*nte] (row-interleaved) -> [c, M, nte]
         return jnp.einsum("pjt,jm->pmt", r.reshape(r.shape[0], nw, nte), W_i)

@@ -231,6 +231,46 @@ class Sampled(Motion):
         return self
 
 
+RIGID_MOTIONS = (Steady, Plunge, Pitch, Rotation)  # a rigid-body map of the nodes at every t
+
+
+def is_rigid(motion) -> bool:
+    """True if ``motion`` maps the nodes by a rigid-body motion (rotation and translation) at
+    every time, whatever its parameters: :class:`Steady`, :class:`Plunge`, :class:`Pitch`,
+    :class:`Rotation` and any :class:`Compose` of them. A :class:`UserMotion` or
+    :class:`Sampled` may deform the surface and is never taken as rigid (theory 7.5a)."""
+    if isinstance(motion, Compose):
+        return all(is_rigid(m) for m in motion.motions)
+    return isinstance(motion, RIGID_MOTIONS)
+
+
+def same_rigid_motion(motions) -> bool:
+    """True if every motion of ``motions`` is rigid (:func:`is_rigid`) and they are one and
+    the same map: the same types and, leaf by leaf, the same traced value (``is``) or equal
+    concrete values. Then the whole lattice moves as one rigid body (theory 7.5a). Decided
+    from the structure, never from traced values: two traced leaves that are different
+    tracers count as different."""
+    from ..errors import _is_traced
+
+    motions = list(motions)
+    if not motions or not all(is_rigid(m) for m in motions):
+        return False
+    leaves0, tree0 = jax.tree_util.tree_flatten(motions[0])
+    for m in motions[1:]:
+        leaves, tree = jax.tree_util.tree_flatten(m)
+        if tree != tree0:
+            return False
+        for a, b in zip(leaves0, leaves, strict=True):
+            if a is b:
+                continue
+            if _is_traced(a) or _is_traced(b):
+                return False
+            a, b = np.asarray(a), np.asarray(b)
+            if a.shape != b.shape or not np.array_equal(a, b):
+                return False
+    return True
+
+
 def positions_and_velocities(fn, t):
     """``(fn(t), d fn/dt)`` by forward-mode autodiff in ``t`` (eq. 5.5)."""
     t = jnp.asarray(t, dtype=float)

@@ -10,7 +10,9 @@ rings couple the instances, so the system is solved through the Schur complement
 ``M * nte`` trailing-edge values (eq. 7.4-7.6): M LU factorisations of ``P x P`` plus one
 ``(M nte)^2`` system. Derivatives use the implicit function theorem through
 ``lax.custom_linear_solve`` (forward: ``dG = L^-1 (db - dL G)``; reverse: one transposed solve,
-eq. 7.7), never the factorisation steps.
+eq. 7.7), never the factorisation steps. A lattice that moves rigidly has one bound AIC for
+every instance (eq. 7.5a): ``A[1, P, P]`` is factorised once and its triangular solves take all
+instances' right-hand sides together.
 """
 
 from __future__ import annotations
@@ -22,25 +24,57 @@ from jax.scipy.linalg import lu_factor, lu_solve
 from .parallel import map_instances, shard_count
 
 
+def _shared(A, C):
+    """True if ``A[1, P, P]`` is the one bound AIC of all ``M = C.shape[0]`` instances."""
+    return A.shape[0] == 1 and C.shape[0] > 1
+
+
 def apply_operator(A, C, te, G):
-    """``L G`` of eq. 7.3: ``A[M,P,P]``, ``C[M,P,M,nte]``, ``te[nte]`` indices, ``G[M,P]``."""
-    return jnp.einsum("ipq,iq->ip", A, G) + jnp.einsum("ipmt,mt->ip", C, G[:, te])
+    """``L G`` of eq. 7.3: ``A[M,P,P]`` (or ``A[1,P,P]``, every instance's, eq. 7.5a),
+    ``C[M,P,M,nte]``, ``te[nte]`` indices, ``G[M,P]``."""
+    AG = jnp.einsum("pq,iq->ip", A[0], G) if _shared(A, C) else jnp.einsum("ipq,iq->ip", A, G)
+    return AG + jnp.einsum("ipmt,mt->ip", C, G[:, te])
 
 
-def factor(A, C, te, devices=1):
+SAME_AIC_TOL = 1e-12  # max |A_i - A_0| / max |A_0| below which A_0's factors serve all (7.5a)
+
+
+def _lu_once_if_same(A, devices):
+    """LU factors ``[M, P, P]`` of every ``A_i``: ``A_0``'s repeated when every ``A_i`` equals
+    it to ``SAME_AIC_TOL`` of its largest entry (a lattice that moves rigidly, eq. 7.5a),
+    each instance's own otherwise (``lax.cond``: the check costs ``M P^2``, an LU ``P^3``)."""
+    same = jnp.max(jnp.abs(A - A[:1])) <= SAME_AIC_TOL * jnp.max(jnp.abs(A[0]))
+
+    def once(A):
+        lu, piv = lu_factor(A[0])
+        M = A.shape[0]
+        return jnp.broadcast_to(lu, A.shape), jnp.broadcast_to(piv, (M,) + piv.shape)
+
+    return jax.lax.cond(same, once, lambda A: _per_instance(lu_factor, A, devices), A)
+
+
+def factor(A, C, te, devices=1, same=False):
     """Factorise the operator of eq. 7.3 through the trailing-edge Schur complement
     (eq. 7.4-7.5): M LU factorisations of ``A_i`` and one of ``I + K`` (``(M nte)^2``).
     Returns a tuple usable by :func:`solve_factored` and :func:`solve_factored_transpose`.
     No gradient flows through the factors (see :func:`harmonic_solve`). With several
-    ``devices`` (theory 16.1) each factorises its own instances (:func:`_per_instance`)."""
+    ``devices`` (theory 16.1) each factorises its own instances (:func:`_per_instance`).
+    ``A[1, P, P]`` is every instance's AIC (eq. 7.5a); ``same`` says that the ``A_i`` are
+    expected equal, and ``A_0`` is factorised once if they are (:func:`_lu_once_if_same`)."""
     A = jax.lax.stop_gradient(A)
     C = jax.lax.stop_gradient(C)
-    M, P, _ = A.shape
+    M, P = C.shape[0], A.shape[1]
     nte = te.shape[0]
-    lu, piv = _per_instance(lu_factor, A, devices)
     E_T = jnp.zeros((P, nte), dtype=A.dtype).at[te, jnp.arange(nte)].set(1.0)
-    X = _a_solve(lu, piv, jnp.broadcast_to(E_T, (M, P, nte)), 1, devices)  # E A_i^-1 = X_i^T
-    K = jnp.einsum("ipt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
+    if _shared(A, C):  # eq. 7.5a: one LU, X = A^-T E^T shared by the instances
+        lu, piv = lu_factor(A[0])
+        X = lu_solve((lu, piv), E_T, trans=1)
+        K = jnp.einsum("pt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
+    else:
+        lu, piv = (_lu_once_if_same(A, devices) if same and M > 1
+                   else _per_instance(lu_factor, A, devices))
+        X = _a_solve(lu, piv, jnp.broadcast_to(E_T, (M, P, nte)), 1, devices)  # E A_i^-1
+        K = jnp.einsum("ipt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
     return lu, piv, lu_factor(jnp.eye(M * nte, dtype=A.dtype) + K), C, te
 
 
@@ -56,7 +90,13 @@ def _per_instance(fn, args, devices):
 
 
 def _a_solve(lu, piv, x, trans=0, devices=1):  # x [M, P, ...]
-    """``A_i^-1 x_i`` (or ``A_i^-T x_i``) at every instance."""
+    """``A_i^-1 x_i`` (or ``A_i^-T x_i``) at every instance; with one shared factor
+    (``lu[P, P]``, eq. 7.5a) one triangular solve of all instances' columns together."""
+    if lu.ndim == 2:
+        cols = jnp.moveaxis(x, 0, 1).reshape(x.shape[1], -1)  # [P, M * ...]
+        y = lu_solve((lu, piv), cols, trans=trans).reshape((x.shape[1], x.shape[0])
+                                                           + x.shape[2:])
+        return jnp.moveaxis(y, 1, 0)
     return _per_instance(lambda a: lu_solve((a[0], a[1]), a[2], trans=trans), (lu, piv, x),
                          devices)
 
@@ -81,16 +121,18 @@ def solve_factored_transpose(factors, rhs, devices=1):
     return z - _a_solve(lu, piv, ev, 1, devices)
 
 
-def harmonic_solve(A, C, te, b, devices=1):
+def harmonic_solve(A, C, te, b, devices=1, same=False):
     """Solve eq. 7.3 for ``G[M, P]`` by the trailing-edge Schur complement.
 
     Parameters
     ----------
-    A : [M, P, P] bound AIC per instance.  C : [M, P, M, nte] folded wake influence.
+    A : [M, P, P] bound AIC per instance, or [1, P, P] shared by all (eq. 7.5a).
+    C : [M, P, M, nte] folded wake influence.
     te : [nte] int indices of the trailing-edge rings.  b : [M, P] right-hand side.
     devices : the devices the instances are spread over (theory 16.1; 1: one).
+    same : the ``A_i`` are expected equal (eq. 7.5a): ``A_0`` is factorised once if they are.
     """
-    factors = factor(A, C, te, devices)
+    factors = factor(A, C, te, devices, same)
     return jax.lax.custom_linear_solve(
         lambda G: apply_operator(A, C, te, G), b,
         lambda _, r: solve_factored(factors, r, devices),
@@ -99,6 +141,6 @@ def harmonic_solve(A, C, te, b, devices=1):
 
 def dense_operator(A, C, te):
     """The full ``[M P, M P]`` matrix of eq. 7.3 (reference and tests only)."""
-    M, P, _ = A.shape
+    M, P = C.shape[0], A.shape[1]
     eye = jnp.eye(M * P).reshape(M * P, M, P)
     return jax.vmap(lambda G: apply_operator(A, C, te, G).reshape(-1))(eye).T

@@ -15,7 +15,7 @@ from ..errors import _is_traced
 from . import harmonic
 from .bound_mesh import bound_states
 from .geometry import pytree
-from .influence import influence, rhs
+from .influence import influence, rhs, shares_bound_factor
 from .loads import coefficients, forces_and_moments
 from .solve import harmonic_solve
 from .topology import case_topology
@@ -108,7 +108,8 @@ def solve_case(case, wake=None) -> Solution:
     s = assemble(case, wake, thrust)
     top = s["top"]
     N = case.harmonics
-    G = harmonic_solve(s["A"], s["C"], jnp.asarray(top.te), s["b"], case.devices)
+    G = harmonic_solve(s["A"], s["C"], jnp.asarray(top.te), s["b"], case.devices,
+                       shares_bound_factor(case))
     Gw, force, moment, coef = loads(case, top, s["geo"], s["geo_dot"], s["wake"], s["W"], G)
     four = {k: harmonic.to_fourier(v, N) for k, v in coef.items()}
     mean = {k: v[0] for k, v in four.items()}

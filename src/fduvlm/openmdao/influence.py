@@ -40,5 +40,5 @@ class InfluenceComp(ExplicitStage):
         case = self.case_with(params)
         geo = dict(nodes=nodes, colloc=colloc, normal=normal)
         W = shed_weights(case, self.times(case))
-        A, C = influence(case, case_topology(case), geo, wake, W)
+        A, C = influence(case, case_topology(case), geo, wake, W, share=False)  # [M, P, P]
         return A, C, rhs(case, geo, dict(colloc=colloc_dot))

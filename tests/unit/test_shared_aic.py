@@ -17,14 +17,13 @@ from fduvlm.core.kinematics import Compose, Pitch, Plunge, Steady, UserMotion
 from fduvlm.core.solve import apply_operator, dense_operator, harmonic_solve
 from fduvlm.core.uvlm import assemble
 
+from .test_solve import _random_system
 
-def _random_shared(M=3, P=7, nte=3, seed=1):
-    rng = np.random.default_rng(seed)
-    A = jnp.asarray(rng.normal(size=(1, P, P)) + 4 * np.eye(P))
-    C = jnp.asarray(0.3 * rng.normal(size=(M, P, M, nte)))
-    te = jnp.asarray(np.array([4, 5, 6]))
-    b = jnp.asarray(rng.normal(size=(M, P)))
-    return A, C, te, b
+
+def _random_shared(seed=1):
+    """The random system of test_solve with one AIC ``A[1, P, P]`` for all instances."""
+    A, C, te, b = _random_system(seed=seed)
+    return A[:1], C, te, b
 
 
 def test_shared_schur_solve_equals_dense_with_tangent_and_adjoint():

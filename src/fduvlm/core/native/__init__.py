@@ -38,6 +38,7 @@ from pathlib import Path
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 SOURCE = Path(__file__).with_name("biot_savart.cc")
 # no fused multiply-adds (-ffp-contract=off): a zero-length segment or a point on a segment's
@@ -49,7 +50,8 @@ COMMON = ("-std=c++17", "-O3", "-march=native", "-fno-math-errno", "-ffp-contrac
 FLAGS = COMMON + ("-fopenmp",)
 FLAGS_NO_OPENMP = COMMON + ("-fopenmp-simd",)
 TARGETS = ("fduvlm_velocity", "fduvlm_normalwash", "fduvlm_velocity_jvp",
-           "fduvlm_velocity_vjp", "fduvlm_normalwash_jvp", "fduvlm_normalwash_vjp")
+           "fduvlm_velocity_vjp", "fduvlm_normalwash_jvp", "fduvlm_normalwash_vjp",
+           "fduvlm_normalwash_rings")
 OFF = ("0", "off", "false", "no", "none")
 
 _state = {"tried": False, "lib": None, "why": "not loaded yet", "path": None, "forced": None}
@@ -222,6 +224,35 @@ def normalwash_chunk(p, n, table, e2, reference):
     """``f_j (r1 x r2)_j . n`` ``[c, S]`` for points ``p[c, 3]``, normals ``n[c, 3]``."""
     e2 = jnp.broadcast_to(e2, table.shape[1:]).astype(jnp.float64)
     return _kernel("normalwash", reference)(p, n, table, e2)
+
+
+def normalwash_rings_chunk(p, n, table, e2, ring_seg, ring_sign, reference):
+    """The rings of :func:`normalwash_chunk`, assembled inside the compiled call (eq. 3.3):
+    ``r[c, R] = sum_q ring_sign[k, q] w[:, ring_seg[k, q]]`` for the static ring table
+    ``ring_seg[R, 4]`` (segment indices) and ``ring_sign[R, 4]``, without the per-segment
+    ``[c, S]`` array in memory. Its tangent is the ring assembly (a JAX gather, linear) of
+    :func:`normalwash_chunk`'s compiled tangent, so forward and reverse mode are unchanged."""
+    e2 = jnp.broadcast_to(e2, table.shape[1:]).astype(jnp.float64)
+    seg = np.asarray(ring_seg, dtype=np.int32)
+    sign = np.asarray(ring_sign, dtype=np.float64)
+    if _load() is None:
+        raise RuntimeError(f"the native kernel is not available: {_state['why']}")
+    tangent, _ = _primitives("normalwash", reference)
+
+    def rings(w):
+        return jnp.sum(w[:, seg] * sign, axis=-1)
+
+    @jax.custom_jvp
+    def k(p, n, table, e2):
+        out = jax.ShapeDtypeStruct((p.shape[0], seg.shape[0]), jnp.float64)
+        return jax.ffi.ffi_call("fduvlm_normalwash_rings", out, vmap_method="sequential")(
+            p, n, table, e2, jnp.asarray(seg), jnp.asarray(sign))
+
+    @k.defjvp
+    def k_jvp(x, dx):
+        return k(*x), rings(tangent.bind(*x, *dx))
+
+    return k(p, n, table, e2)
 
 
 def _out_shape(kind, p, table):

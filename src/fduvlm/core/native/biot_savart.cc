@@ -6,6 +6,9 @@
 //
 //   velocity(p[c,3], table[7,S], gamma[S], e2[S]) -> v[c,3]   = sum_j gamma_j f_j (r1 x r2)_j
 //   normalwash(p[c,3], n[c,3], table[7,S], e2[S]) -> w[c,S]   = f_j (r1 x r2)_j . n
+//   normalwash_rings(p, n, table, e2, ring_seg[R,4] (int32), ring_sign[R,4]) -> r[c,R]
+//       = sum_q ring_sign[k,q] w[:, ring_seg[k,q]]  (the ring assembly of eq. 3.3 fused in:
+//       a point's per-segment row stays in a per-thread buffer instead of memory)
 //
 // table rows: a (3), r0 = b - a (3), l2 = rc^2 |r0|^2 + floor (fduvlm segment_table);
 // e2 = (0.1 rc)^2 + floor per segment (the end smoothing of eq. 3.1a).
@@ -126,6 +129,54 @@ ffi::Error normalwash_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
     for (int64_t j = 0; j < T.n; ++j) {
       FDUVLM_PAIR(j)
       w[j] = f * (cx * nx + cy * ny + cz * nz);
+    }
+  }
+  return ffi::Error::Success();
+}
+
+ffi::Error normalwash_rings_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+                                 ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
+                                 ffi::Buffer<ffi::S32> ring_seg, ffi::Buffer<ffi::F64> ring_sign,
+                                 ffi::ResultBuffer<ffi::F64> out) {
+  const Table T = table_of(table);
+  const int64_t c = p.dimensions()[0];
+  const int64_t R = ring_seg.dimensions().size() == 2 ? ring_seg.dimensions()[0] : -1;
+  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
+      n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(T.n) || R < 0 ||
+      ring_seg.dimensions()[1] != 4 || ring_sign.element_count() != ring_seg.element_count())
+    return ffi::Error::InvalidArgument(
+        "fduvlm normalwash_rings: shapes p[c,3], n[c,3], table[7,S], ring_seg[R,4], "
+        "ring_sign[R,4]");
+  const int32_t* rs = ring_seg.typed_data();
+  for (int64_t k = 0; k < 4 * R; ++k)
+    if (rs[k] < 0 || rs[k] >= T.n)
+      return ffi::Error::InvalidArgument("fduvlm normalwash_rings: a ring segment index "
+                                         "outside [0, S)");
+  const double* sg = ring_sign.typed_data();
+  const double* P = p.typed_data();
+  const double* N = n.typed_data();
+  const double* e2 = e2b.typed_data();
+  double* o = out->typed_data();
+#pragma omp parallel num_threads(threads_for(c * T.n))
+  {
+    std::vector<double> row(static_cast<size_t>(T.n));
+    double* w = row.data();
+#pragma omp for schedule(static)
+    for (int64_t i = 0; i < c; ++i) {
+      const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
+      const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
+#pragma omp simd
+      for (int64_t j = 0; j < T.n; ++j) {
+        FDUVLM_PAIR(j)
+        w[j] = f * (cx * nx + cy * ny + cz * nz);
+      }
+      double* r = o + i * R;
+      for (int64_t k = 0; k < R; ++k) {
+        const int32_t* q = rs + 4 * k;
+        const double* g = sg + 4 * k;
+        r[k] = ((g[0] * w[q[0]] + g[1] * w[q[1]]) + g[2] * w[q[2]]) + g[3] * w[q[3]];
+      }
     }
   }
   return ffi::Error::Success();
@@ -379,6 +430,12 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash, normalwash_impl,
                                   .Ret<ffi::Buffer<ffi::F64>>());
 
 #define B ffi::Buffer<ffi::F64>
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings, normalwash_rings_impl,
+                              ffi::Ffi::Bind()
+                                  .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
+                                  .Arg<ffi::Buffer<ffi::S32>>().Arg<B>()
+                                  .Ret<B>());
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_velocity_jvp, velocity_jvp_impl,
                               ffi::Ffi::Bind()

@@ -34,29 +34,17 @@ from ..core import harmonic
 from ..core.bound_mesh import bound_state, bound_states
 from ..core.case import Flow
 from ..core.influence import lattice_velocity, normalwash, segment_velocity, wake_core_sq
-from ..core.kinematics import Compose, Pitch, Plunge, Rotation, Steady, positions_and_velocities
+from ..core.kinematics import positions_and_velocities, same_rigid_motion
 from ..core.loads import coefficients, forces_and_moments
 from ..core.topology import case_topology, join_grids, segments, wake_grids
 from ..core.wake import trailing_edge
 from ..errors import FduvlmInputError, check_choice, check_int, check_ramp_periods
 
-RIGID = (Steady, Plunge, Pitch, Rotation)
-
-
-def _rigid_motion(m):
-    if isinstance(m, Compose):
-        return all(_rigid_motion(x) for x in m.motions)
-    return isinstance(m, RIGID)
-
 
 def is_rigid(case) -> bool:
-    """True if all surfaces move together with one rigid motion (A is then constant)."""
-    m0 = case.surfaces[0].motion
-    try:
-        same = all(s.motion == m0 for s in case.surfaces)
-    except Exception:  # arrays in fields
-        same = False
-    return bool(same and _rigid_motion(m0))
+    """True if all surfaces move together with one rigid motion (A is then constant; the one
+    rule of the harmonic solve, :func:`~fduvlm.core.kinematics.same_rigid_motion`)."""
+    return same_rigid_motion(s.motion for s in case.surfaces)
 
 
 def _ramp(t, t_ramp):

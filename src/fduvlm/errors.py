@@ -42,6 +42,7 @@ PYTHON_NAMES = {
     "solver.harmonics": "Case.harmonics", "wake.rows": "Case.wake_rows", "wake.dt": "Case.dt",
     "solver.core": "Case.core", "solver.core_radius": "Case.core_radius",
     "core_length": "Case.core_length", "memory_budget": "Case.memory_budget",
+    "rigid_motion": "Case.rigid_motion",
     "solver.devices": "Case.devices", "solver.precision": "Case.precision",
     "solver.symmetry": "Case.symmetry", "solver.wake_core": "Case.wake_core",
     "wake.inflow": "Case.inflow",

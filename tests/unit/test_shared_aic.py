@@ -81,8 +81,8 @@ def test_one_aic_equals_the_per_instance_solve(name, monkeypatch):
         s = f.solve_case(c)
         return s.gamma, s.mean["CL"] + s.mean.get("CT", 0.0), s.coefficients["CD"]
 
-    def grad_of(c):  # d/d(every float leaf) of one output
-        leaves, tree = jax.tree_util.tree_flatten(c)
+    def grad_of(c):  # d/d(every float leaf) of one output along a random direction: each
+        leaves, tree = jax.tree_util.tree_flatten(c)  # blade's leaves move on their own
         idx = [i for i, x in enumerate(leaves) if isinstance(x, float)]
 
         def obj(xs):
@@ -91,7 +91,9 @@ def test_one_aic_equals_the_per_instance_solve(name, monkeypatch):
                 ls[i] = x
             return out(jax.tree_util.tree_unflatten(tree, ls))[1]
 
-        return np.asarray(jax.jit(jax.grad(obj))(jnp.asarray([leaves[i] for i in idx])))
+        x0 = jnp.asarray([leaves[i] for i in idx])
+        dx = jnp.asarray(np.random.default_rng(7).normal(size=x0.shape)) * (1e-3 + abs(x0))
+        return np.asarray(jax.jit(lambda x, d: jax.jvp(obj, (x,), (d,))[1])(x0, dx))
 
     seen = []
     jax.jit(lambda c: seen.append((inf.shares_bound_aic(c), inf.shares_bound_factor(c))))(case)
@@ -107,8 +109,7 @@ def test_one_aic_equals_the_per_instance_solve(name, monkeypatch):
     np.testing.assert_allclose(shared[0], each[0], rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(shared[1], each[1], rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(shared[2], each[2], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(g_shared, g_each, rtol=0,
-                               atol=1e-10 * float(np.max(np.abs(g_each))))
+    np.testing.assert_allclose(g_shared, g_each, rtol=1e-10)
 
 
 def test_only_one_rigid_motion_of_every_surface_shares():

@@ -429,6 +429,11 @@ class Case:
         check_int("memory_budget", self.memory_budget, 2**20)
         check_choice("solver.precision", self.precision, PRECISIONS)
         check_choice("solver.symmetry", self.symmetry, SYMMETRIES)
+        if not isinstance(self.rigid_motion, bool):
+            raise FduvlmInputError(
+                "rigid_motion", self.rigid_motion,
+                "must be True or False: Case finds it from the surfaces' motions (theory 7.5a); "
+                "leave it out")
         if self.symmetry == "xz":
             self._check_mirror()
         from .parallel import check_devices

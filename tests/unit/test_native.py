@@ -128,31 +128,32 @@ def test_native_tangent_transpose_and_second_order_equal_the_jax_kernel(kind, q)
 
 @needs_native
 @pytest.mark.parametrize("q", [37, 80])  # one thread; several (above 16384 pairs)
-def test_native_ring_assembly_in_the_call_equals_the_jax_rings(q):
-    """The normal wash with the ring assembly inside the compiled call (theory eq. 3.8b)
-    equals the JAX kernel's per-segment normal wash assembled by a signed gather, to 1e-14 of
-    the largest entry, on random rings of four segments (repeats and a zero sign included);
-    its jvp and vjp equal the JAX kernel's in every input (1e-13); vmap runs; a ring table
-    that names a segment outside the table is refused by the call."""
+@pytest.mark.parametrize("lattice", ["bound", "wake"])  # grid after grid; rows interleaved
+def test_native_ring_assembly_in_the_call_equals_the_jax_rings(lattice, q):
+    """The normal wash with the grid rings assembled inside the compiled call (theory eq.
+    3.8b) equals the JAX kernel's per-segment normal wash assembled by
+    ``rings_from_segments``, to 1e-14 of the largest entry, for two grids one after the
+    other (a bound lattice) and with rows interleaved (a wake); its jvp and vjp equal the JAX
+    kernel's in every input (1e-13); vmap runs; a block outside the segments is refused."""
+    from fduvlm.core.topology import topology
+
+    grid = getattr(topology(((2, 4), (3, 5)), 3), lattice)
     rng = np.random.default_rng(11)
-    a, b = _segments(rng)
+    a, b = _segments(rng, grid.seg_a.size)
     p = _points(rng, a, b, q)
     n = jnp.asarray(rng.normal(size=p.shape))
     tab = bs.segment_table(a, b, 1e-4)
     e2 = jnp.full(tab.shape[1:], bs.END_SMOOTHING**2 * 1e-4 + bs._TINY)
-    seg = rng.integers(0, a.shape[0], size=(120, 4)).astype(np.int32)
-    seg[0] = [3, 3, 4, 4]
-    sign = np.tile([1.0, 1.0, -1.0, -1.0], (120, 1))
-    sign[1, 2] = 0.0
 
     def fused(p_, n_, t_, e_):
-        return native.normalwash_rings_chunk(p_, n_, t_, e_, seg, sign, bs._segment_normalwash)
+        return native.normalwash_rings_chunk(p_, n_, t_, e_, grid, bs._segment_normalwash)
 
     def ref(p_, n_, t_, e_):
-        return jnp.sum(bs._segment_normalwash(p_, n_, t_, e_)[:, seg] * sign, -1)
+        return grid.rings_from_segments(bs._segment_normalwash(p_, n_, t_, e_))
 
     x = (p, n, tab, e2)
     r_n, r_x = jax.jit(fused)(*x), ref(*x)
+    assert r_n.shape == r_x.shape == (q, grid.ring_seg.shape[0])
     assert float(jnp.max(jnp.abs(r_n - r_x))) <= 1e-14 * float(jnp.max(jnp.abs(r_x)))
     dx = tuple(jnp.asarray(rng.normal(size=y.shape)) for y in x)
     t_n = jax.jit(lambda *d: jax.jvp(fused, x, d)[1])(*dx)
@@ -164,11 +165,10 @@ def test_native_ring_assembly_in_the_call_equals_the_jax_rings(q):
         assert float(jnp.max(jnp.abs(u - v))) <= 1e-13 * max(float(jnp.max(jnp.abs(v))), 1e-300)
     many = jax.jit(jax.vmap(lambda s: fused(p * s, n, tab, e2)))(jnp.array([1.0, 1.1]))
     assert float(jnp.max(jnp.abs(many[0] - r_n))) <= 1e-15 * float(jnp.max(jnp.abs(r_n)))
-    bad = seg.copy()
-    bad[5, 1] = a.shape[0]
+    short = bs.segment_table(a[:-1], b[:-1], 1e-4)  # the last block runs past the segments
     with pytest.raises(Exception, match="outside"):
         jax.block_until_ready(jax.jit(lambda *y: native.normalwash_rings_chunk(
-            *y, bad, sign, bs._segment_normalwash))(*x))
+            *y, grid, bs._segment_normalwash))(p, n, short, e2[:-1]))
 
 
 @needs_native

@@ -312,15 +312,15 @@ def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
         post_args = tuple(x[None] for x in post_args)
     table = jax.vmap(lambda a_, b_: segment_table(a_, b_, rc2))(a, b)
     use_native = _native_kernel(precision)
-    owner = getattr(rings, "__self__", None)  # a GridTopology's rings_from_segments
-    ring_table = (getattr(owner, "ring_seg", None), getattr(owner, "ring_sign", None))
-    fused = use_native and ring_table[0] is not None and ring_table[1] is not None
+    grid = getattr(rings, "__self__", None)  # a GridTopology's rings_from_segments
+    fused = (use_native and getattr(rings, "__name__", "") == "rings_from_segments"
+             and bool(getattr(grid, "blocks", ())))
 
     def chunk(pts, inst):
         (p, n), (tab, *pargs) = pts, inst
         if fused:  # the ring assembly inside the compiled call (theory eq. 3.8b)
             r = native.normalwash_rings_chunk(p, n, tab, END_SMOOTHING**2 * rc2 + _TINY,
-                                              *ring_table, _segment_normalwash)
+                                              grid, _segment_normalwash)
             return r if post is None else post(r, *pargs)
         if use_native:  # the compiled twin of the lines below (theory eq. 3.8)
             w = native.normalwash_chunk(p, n, tab, END_SMOOTHING**2 * rc2 + _TINY,

@@ -226,31 +226,45 @@ def normalwash_chunk(p, n, table, e2, reference):
     return _kernel("normalwash", reference)(p, n, table, e2)
 
 
-def normalwash_rings_chunk(p, n, table, e2, ring_seg, ring_sign, reference):
-    """The rings of :func:`normalwash_chunk`, assembled inside the compiled call (eq. 3.3):
-    ``r[c, R] = sum_q ring_sign[k, q] w[:, ring_seg[k, q]]`` for the static ring table
-    ``ring_seg[R, 4]`` (segment indices) and ``ring_sign[R, 4]``, without the per-segment
-    ``[c, S]`` array in memory. Its tangent is the ring assembly (a JAX gather, linear) of
-    :func:`normalwash_chunk`'s compiled tangent, so forward and reverse mode are unchanged."""
+def ring_blocks(topology):
+    """The block table ``[G, 5]`` (int32) of a grid lattice for :func:`normalwash_rings_chunk`:
+    per grid its first segment, ``nr``, ``ns``, its first ring and the ring stride of one row
+    (``GridTopology.blocks``; rows interleaved across grids for the wake), and the ring
+    count."""
+    out, off = [], 0
+    width = sum(ns for _, _, ns in topology.blocks)
+    for first, nr, ns in topology.blocks:
+        if topology.rows_interleaved:
+            out.append((first, nr, ns, off, width))
+            off += ns
+        else:
+            out.append((first, nr, ns, off, ns))
+            off += nr * ns
+    rings = topology.ring_seg.shape[0]
+    return np.asarray(out, dtype=np.int32).reshape(-1, 5), rings
+
+
+def normalwash_rings_chunk(p, n, table, e2, topology, reference):
+    """The rings of :func:`normalwash_chunk` for a grid lattice (``GridTopology``), assembled
+    inside the compiled call (eq. 3.3, theory 3.8b): ``r[c, R] =
+    topology.rings_from_segments(w)`` without the per-segment ``[c, S]`` array in memory. Its
+    tangent is ``rings_from_segments`` (JAX slicing, linear) of :func:`normalwash_chunk`'s
+    compiled tangent, so forward and reverse mode run the compiled tangent and transpose."""
     e2 = jnp.broadcast_to(e2, table.shape[1:]).astype(jnp.float64)
-    seg = np.asarray(ring_seg, dtype=np.int32)
-    sign = np.asarray(ring_sign, dtype=np.float64)
+    blocks, n_rings = ring_blocks(topology)
     if _load() is None:
         raise RuntimeError(f"the native kernel is not available: {_state['why']}")
     tangent, _ = _primitives("normalwash", reference)
 
-    def rings(w):
-        return jnp.sum(w[:, seg] * sign, axis=-1)
-
     @jax.custom_jvp
     def k(p, n, table, e2):
-        out = jax.ShapeDtypeStruct((p.shape[0], seg.shape[0]), jnp.float64)
+        out = jax.ShapeDtypeStruct((p.shape[0], n_rings), jnp.float64)
         return jax.ffi.ffi_call("fduvlm_normalwash_rings", out, vmap_method="sequential")(
-            p, n, table, e2, jnp.asarray(seg), jnp.asarray(sign))
+            p, n, table, e2, jnp.asarray(blocks))
 
     @k.defjvp
     def k_jvp(x, dx):
-        return k(*x), rings(tangent.bind(*x, *dx))
+        return k(*x), topology.rings_from_segments(tangent.bind(*x, *dx))
 
     return k(p, n, table, e2)
 

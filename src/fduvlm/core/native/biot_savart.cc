@@ -6,9 +6,9 @@
 //
 //   velocity(p[c,3], table[7,S], gamma[S], e2[S]) -> v[c,3]   = sum_j gamma_j f_j (r1 x r2)_j
 //   normalwash(p[c,3], n[c,3], table[7,S], e2[S]) -> w[c,S]   = f_j (r1 x r2)_j . n
-//   normalwash_rings(p, n, table, e2, ring_seg[R,4] (int32), ring_sign[R,4]) -> r[c,R]
-//       = sum_q ring_sign[k,q] w[:, ring_seg[k,q]]  (the ring assembly of eq. 3.3 fused in:
-//       a point's per-segment row stays in a per-thread buffer instead of memory)
+//   normalwash_rings(p, n, table, e2, blocks[G,5] (int32)) -> r[c,R]: the grid rings of
+//       eq. 3.3 from a point's per-segment row, kept in a per-thread buffer instead of memory
+//       (GridTopology.rings_from_segments: block = first segment, nr, ns, first ring, stride)
 //
 // table rows: a (3), r0 = b - a (3), l2 = rc^2 |r0|^2 + floor (fduvlm segment_table);
 // e2 = (0.1 rc)^2 + floor per segment (the end smoothing of eq. 3.1a).
@@ -136,24 +136,29 @@ ffi::Error normalwash_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
 
 ffi::Error normalwash_rings_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
                                  ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
-                                 ffi::Buffer<ffi::S32> ring_seg, ffi::Buffer<ffi::F64> ring_sign,
+                                 ffi::Buffer<ffi::S32> blocks,
                                  ffi::ResultBuffer<ffi::F64> out) {
   const Table T = table_of(table);
   const int64_t c = p.dimensions()[0];
-  const int64_t R = ring_seg.dimensions().size() == 2 ? ring_seg.dimensions()[0] : -1;
+  const auto od = out->dimensions();
+  const int64_t R = od.size() == 2 ? od[1] : -1;
+  const int64_t G = blocks.dimensions().size() == 2 ? blocks.dimensions()[0] : -1;
   if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
       n.element_count() != p.element_count() ||
-      e2b.element_count() != static_cast<size_t>(T.n) || R < 0 ||
-      ring_seg.dimensions()[1] != 4 || ring_sign.element_count() != ring_seg.element_count())
+      e2b.element_count() != static_cast<size_t>(T.n) || R < 0 || G < 0 ||
+      blocks.dimensions()[1] != 5)
     return ffi::Error::InvalidArgument(
-        "fduvlm normalwash_rings: shapes p[c,3], n[c,3], table[7,S], ring_seg[R,4], "
-        "ring_sign[R,4]");
-  const int32_t* rs = ring_seg.typed_data();
-  for (int64_t k = 0; k < 4 * R; ++k)
-    if (rs[k] < 0 || rs[k] >= T.n)
-      return ffi::Error::InvalidArgument("fduvlm normalwash_rings: a ring segment index "
-                                         "outside [0, S)");
-  const double* sg = ring_sign.typed_data();
+        "fduvlm normalwash_rings: shapes p[c,3], n[c,3], table[7,S], blocks[G,5]");
+  // a block: its first segment, nr, ns, its first ring and the ring stride of a row
+  const int32_t* bk = blocks.typed_data();
+  for (int64_t g = 0; g < G; ++g) {
+    const int64_t first = bk[5 * g], nr = bk[5 * g + 1], ns = bk[5 * g + 2],
+                  o0 = bk[5 * g + 3], stride = bk[5 * g + 4];
+    if (first < 0 || nr < 1 || ns < 1 || o0 < 0 || stride < ns ||
+        first + (nr + 1) * ns + nr * (ns + 1) > T.n || o0 + (nr - 1) * stride + ns > R)
+      return ffi::Error::InvalidArgument("fduvlm normalwash_rings: a block outside the "
+                                         "segments or the rings");
+  }
   const double* P = p.typed_data();
   const double* N = n.typed_data();
   const double* e2 = e2b.typed_data();
@@ -172,10 +177,19 @@ ffi::Error normalwash_rings_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> 
         w[j] = f * (cx * nx + cy * ny + cz * nz);
       }
       double* r = o + i * R;
-      for (int64_t k = 0; k < R; ++k) {
-        const int32_t* q = rs + 4 * k;
-        const double* g = sg + 4 * k;
-        r[k] = ((g[0] * w[q[0]] + g[1] * w[q[1]]) + g[2] * w[q[2]]) + g[3] * w[q[3]];
+      for (int64_t g = 0; g < G; ++g) {  // ring = span(k,j) - span(k+1,j) + chord(k,j+1) - chord(k,j)
+        const int64_t first = bk[5 * g], nr = bk[5 * g + 1], ns = bk[5 * g + 2],
+                      o0 = bk[5 * g + 3], stride = bk[5 * g + 4];
+        const double* sp = w + first;
+        const double* ch = w + first + (nr + 1) * ns;
+        for (int64_t k = 0; k < nr; ++k) {
+          const double* s0 = sp + k * ns;
+          const double* s1 = s0 + ns;
+          const double* c0 = ch + k * (ns + 1);
+          double* rk = r + o0 + k * stride;
+#pragma omp simd
+          for (int64_t j = 0; j < ns; ++j) rk[j] = ((s0[j] - s1[j]) + c0[j + 1]) - c0[j];
+        }
       }
     }
   }
@@ -434,7 +448,7 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash, normalwash_impl,
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings, normalwash_rings_impl,
                               ffi::Ffi::Bind()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
-                                  .Arg<ffi::Buffer<ffi::S32>>().Arg<B>()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
                                   .Ret<B>());
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_velocity_jvp, velocity_jvp_impl,

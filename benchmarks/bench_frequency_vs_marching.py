@@ -4,7 +4,10 @@
 blade-passage harmonic) within 1e-3 relative of each method's
 own converged value at the same dt and wake (frequency: M = T/dt instances, where it equals
 the marching periodic state exactly; marching: 40 periods). The smallest N and the smallest
-number of periods that reach it are found, then both are timed: first call (with JIT
+number of periods that reach it are found, and the shortest wake (whole periods of rows) with
+which the frequency solve at that N still does - the march's wake is as long as it has
+marched, at most the case's rows, so each method runs with the wake it needs; then both are
+timed: first call (with JIT
 compilation) and repeated call (the compiled solve against the compiled march, neither with
 the results and checks of the user-facing calls), side by side in one run.
 
@@ -87,31 +90,45 @@ def study(label, make, coef, n_exact, k=1):
         if e < TOL:
             p_ok = p
             break
-    rf, f_first, f_rep = timed_frequency(make(N_ok))
+    spp, full = steps_per_period(make(N_ok)), make(N_ok).wake_rows
+    rows_ok = full
+    for rows in range(spp, full, spp):
+        e = abs(freq_amp(make(N_ok, rows), coef, k) / ref_f - 1)
+        print(f"  frequency N = {N_ok}, {rows} wake rows: |{coef}_{k}| error {e:.2e}")
+        if e < TOL:
+            rows_ok = rows
+            break
+    rf, f_first, f_rep = timed_frequency(make(N_ok, rows_ok))
     rm, m_first, m_rep = timed_marching(case_m, p_ok)
     print(f"  converged |{coef}_{k}|: frequency {ref_f:.6f}, marching {ref_m:.6f} "
           f"(differ by {abs(ref_f / ref_m - 1):.2e}: dG/dt spectral vs 2nd-order FD)")
-    print(f"  frequency N = {N_ok}: first call {f_first:.3f} s, repeated {f_rep * 1e3:.1f} ms "
+    print(f"  frequency N = {N_ok}, {rows_ok} wake rows: first call {f_first:.3f} s, "
+          f"repeated {f_rep * 1e3:.1f} ms "
           f"(f.solve with results and checks: {rf.extra['api_repeated_s'] * 1e3:.1f} ms)")
-    print(f"  marching {p_ok} periods ({p_ok * rm.extra['steps_per_period']} steps): first call "
+    print(f"  marching {p_ok} periods ({p_ok * rm.extra['steps_per_period']} steps, wake "
+          f"{min(p_ok * rm.extra['steps_per_period'], full)} rows at the end): first call "
           f"{m_first:.3f} s, repeated {m_rep * 1e3:.1f} ms")
     print(f"  ratio marching/frequency: first call {m_first / f_first:.2f}x, "
           f"repeated {m_rep / f_rep:.2f}x (target >= 10x)")
 
 
+def steps_per_period(case):
+    return int(round(2 * math.pi / abs(float(case.omega)) / float(case.dt)))
+
+
 def main():
     print(f"devices: {jax.devices()}")
 
-    def wing(N):  # AR 4, 4 x 16 panels, k = 0.5, h = c/4, 25 steps per period, 4 periods
+    def wing(N, rows=100):  # AR 4, 4 x 16 panels, k = 0.5, h = c/4, 25 steps per period, 4 periods
         return plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5, nc=4, ns=16,
-                                  harmonics=N, rows=100, dt=2 * math.pi / 25)
+                                  harmonics=N, rows=rows, dt=2 * math.pi / 25)
 
-    def rotor(N):  # 2 blades, mu = 0.2 edgewise plus an inflow of 0.05 Omega R through the
+    def rotor(N, rows=54):  # 2 blades, mu = 0.2 edgewise plus an inflow of 0.05 Omega R through the
         # disk (an in-plane prescribed wake would cut through the blades), 27 steps per
         # revolution, 2 revolutions of wake
         c = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.2, omega=20.0,
                        advance_ratio=0.2, flow="edgewise", nc=2, ns=8, harmonics=N,
-                       rows=54, dt=2 * math.pi / 20 / 27)
+                       rows=rows, dt=2 * math.pi / 20 / 27)
         # the march's prescribed wake is the freestream one (theory 15.7)
         return c.replace(flow=f.Flow((4.0, 0.0, -1.0), c.flow.density), inflow="freestream")
 

@@ -90,7 +90,8 @@ def study(label, make, coef, n_exact, k=1):
         if e < TOL:
             p_ok = p
             break
-    spp, full = steps_per_period(make(N_ok)), make(N_ok).wake_rows
+    case_ok = make(N_ok)
+    spp, full = steps_per_period(case_ok), case_ok.wake_rows
     rows_ok = full
     for rows in range(spp, full, spp):
         e = abs(freq_amp(make(N_ok, rows), coef, k) / ref_f - 1)

@@ -316,20 +316,20 @@ def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
     fused = (use_native and getattr(rings, "__name__", "") == "rings_from_segments"
              and bool(getattr(grid, "blocks", ())))
 
+    e2 = END_SMOOTHING**2 * rc2 + _TINY  # the compiled kernels' end smoothing (eq. 3.1a)
+
     def chunk(pts, inst):
         (p, n), (tab, *pargs) = pts, inst
         if fused:  # the ring assembly inside the compiled call (theory eq. 3.8b)
-            r = native.normalwash_rings_chunk(p, n, tab, END_SMOOTHING**2 * rc2 + _TINY,
-                                              grid, _segment_normalwash)
-            return r if post is None else post(r, *pargs)
-        if use_native:  # the compiled twin of the lines below (theory eq. 3.8)
-            w = native.normalwash_chunk(p, n, tab, END_SMOOTHING**2 * rc2 + _TINY,
-                                        _segment_normalwash)
+            r = native.normalwash_rings_chunk(p, n, tab, e2, grid, _segment_normalwash)
         else:
-            f, cx, cy, cz = _chunk_kernel(p, tab, rc2, precision)
-            n = n.astype(f.dtype)
-            w = (f * (cx * n[:, 0:1] + cy * n[:, 1:2] + cz * n[:, 2:3])).astype(p.dtype)
-        r = rings(w)  # [c, R]: assembled in float64 (in float32 the ring sums lose a digit)
+            if use_native:  # the compiled twin of the lines below (theory eq. 3.8)
+                w = native.normalwash_chunk(p, n, tab, e2, _segment_normalwash)
+            else:
+                f, cx, cy, cz = _chunk_kernel(p, tab, rc2, precision)
+                n = n.astype(f.dtype)
+                w = (f * (cx * n[:, 0:1] + cy * n[:, 1:2] + cz * n[:, 2:3])).astype(p.dtype)
+            r = rings(w)  # [c, R]: in float64 (in float32 the ring sums lose a digit)
         return r if post is None else post(r, *pargs)
 
     out = map_points(chunk, (points, normals), (table,) + tuple(post_args), budget, a.shape[1],

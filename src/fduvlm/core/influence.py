@@ -132,12 +132,9 @@ def influence(case, top: Topology, geo, wnodes, W, share=True):
     nte, nw = top.nte, top.nw
     ab, bb = segments(geo["nodes"], top.bound)
     aw, bw = segments(wnodes, top.wake)
-    if share and shares_bound_aic(case):
-        A = normalwash(case, geo["colloc"][:1], geo["normal"][:1], ab[:1], bb[:1],
-                       top.bound.rings_from_segments)
-    else:
-        A = normalwash(case, geo["colloc"], geo["normal"], ab, bb,
-                       top.bound.rings_from_segments)
+    k = slice(0, 1) if share and shares_bound_aic(case) else slice(None)  # eq. 7.5a
+    A = normalwash(case, geo["colloc"][k], geo["normal"][k], ab[k], bb[k],
+                   top.bound.rings_from_segments)
 
     def fold(r, W_i):  # [c, nw*nte] (row-interleaved) -> [c, M, nte]
         return jnp.einsum("pjt,jm->pmt", r.reshape(r.shape[0], nw, nte), W_i)

@@ -39,7 +39,7 @@ def apply_operator(A, C, te, G):
 SAME_AIC_TOL = 1e-12  # max |A_i - A_0| / max |A_0| below which A_0's factors serve all (7.5a)
 
 
-def _lu_once_if_same(A, devices):
+def _lu_once_if_same(A):
     """LU factors ``[M, P, P]`` of every ``A_i``: ``A_0``'s repeated when every ``A_i`` equals
     it to ``SAME_AIC_TOL`` of its largest entry (a lattice that moves rigidly, eq. 7.5a),
     each instance's own otherwise (``lax.cond``: the check costs ``M P^2``, an LU ``P^3``)."""
@@ -50,7 +50,7 @@ def _lu_once_if_same(A, devices):
         M = A.shape[0]
         return jnp.broadcast_to(lu, A.shape), jnp.broadcast_to(piv, (M,) + piv.shape)
 
-    return jax.lax.cond(same, once, lambda A: _per_instance(lu_factor, A, devices), A)
+    return jax.lax.cond(same, once, jax.vmap(lu_factor), A)
 
 
 def factor(A, C, te, devices=1, same=False):
@@ -60,7 +60,9 @@ def factor(A, C, te, devices=1, same=False):
     No gradient flows through the factors (see :func:`harmonic_solve`). With several
     ``devices`` (theory 16.1) each factorises its own instances (:func:`_per_instance`).
     ``A[1, P, P]`` is every instance's AIC (eq. 7.5a); ``same`` says that the ``A_i`` are
-    expected equal, and ``A_0`` is factorised once if they are (:func:`_lu_once_if_same`)."""
+    expected equal, and on one device ``A_0`` is factorised once if they are
+    (:func:`_lu_once_if_same`; sharded instances keep their own factors, no sharded map
+    inside a ``lax.cond``)."""
     A = jax.lax.stop_gradient(A)
     C = jax.lax.stop_gradient(C)
     M, P = C.shape[0], A.shape[1]
@@ -71,8 +73,8 @@ def factor(A, C, te, devices=1, same=False):
         X = lu_solve((lu, piv), E_T, trans=1)
         K = jnp.einsum("pt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
     else:
-        lu, piv = (_lu_once_if_same(A, devices) if same and M > 1
-                   else _per_instance(lu_factor, A, devices))
+        once = same and M > 1 and shard_count(devices, M) <= 1  # sharded: per device (16.1)
+        lu, piv = _lu_once_if_same(A) if once else _per_instance(lu_factor, A, devices)
         X = _a_solve(lu, piv, jnp.broadcast_to(E_T, (M, P, nte)), 1, devices)  # E A_i^-1
         K = jnp.einsum("ipt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
     return lu, piv, lu_factor(jnp.eye(M * nte, dtype=A.dtype) + K), C, te

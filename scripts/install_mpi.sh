@@ -20,7 +20,13 @@ CONSTRAINTS="$(mktemp)"
 trap 'rm -f "$CONSTRAINTS"' EXIT
 # petsc4py 3.18's build script predates setuptools 70's distutils (its rpath hook fails there)
 echo "setuptools<70" >"$CONSTRAINTS"
+# pip >= 25.3 no longer applies PIP_CONSTRAINT to isolated builds: it takes --build-constraint
+# (pip 26.3 built petsc4py with setuptools 80 and failed); older pips take PIP_CONSTRAINT
+BUILD=()
+if python -m pip install --help 2>/dev/null | grep -q -- '--build-constraint'; then
+  BUILD=(--build-constraint "$CONSTRAINTS")
+fi
 NUMPY_INCLUDE="$(python -c 'import numpy; print(numpy.get_include())')"
 PIP_CONSTRAINT="$CONSTRAINTS" CFLAGS="-I$NUMPY_INCLUDE ${CFLAGS:-}" \
-  python -m pip install "petsc4py==$PETSC_VERSION" "mpi4py>=4"
+  python -m pip install "${BUILD[@]}" "petsc4py==$PETSC_VERSION" "mpi4py>=4"
 python -c "import petsc4py, mpi4py; petsc4py.init(); print('petsc4py', petsc4py.__version__, 'mpi4py', mpi4py.__version__)"

@@ -21,6 +21,7 @@ from fduvlm.core import native
 from fduvlm.core.uvlm import solve_case
 
 QUICK = "--quick" in sys.argv
+FLOP_PER_PAIR = 50  # one point-segment pair of eq. 3.1 (as bench_biot_savart.py counts)
 REPEATS = 3 if QUICK else 5
 
 
@@ -92,8 +93,38 @@ def cases():
     return out
 
 
+def dgemm_rate(n=2000):
+    """The machine's float64 matrix-product rate, flop/s (numpy's BLAS, least of 5)."""
+    a = np.random.default_rng(0).normal(size=(n, n))
+    return 2 * n**3 / best(lambda: a @ a)
+
+
+def xla_flops(case):
+    """XLA's own flop count of the compiled solve of ``case``, taken from the JAX-kernel
+    program (a custom call has no cost model, the arithmetic is the same)."""
+    with native.disabled():
+        cost = jax.jit(solve_case).lower(case).compile().cost_analysis()
+    cost = cost[0] if isinstance(cost, (list, tuple)) else cost
+    return float(cost["flops"])
+
+
+def kernel_pairs(case):
+    """Point-segment pairs of one solve: the wake's normal wash at every instance's
+    collocation points, the bound AIC's (once for a rigid lattice, theory 7.5a), and the
+    loads' velocities at every bound segment's load point from every segment (eq. 8.1)."""
+    from fduvlm.core.influence import shares_bound_aic
+    from fduvlm.core.topology import case_topology
+
+    top = case_topology(case)
+    M, P = 2 * case.harmonics + 1, top.n_rings
+    sb, sw = top.bound.seg_a.size, top.wake.seg_a.size
+    return M * P * sw + (1 if shares_bound_aic(case) else M) * P * sb + M * sb * (sb + sw)
+
+
 def solves():
     print("compiled solve and gradient (jax.grad of the mean CL or CT):")
+    rate = dgemm_rate()
+    print(f"  dgemm (numpy, float64): {rate / 1e9:.1f} GFLOP/s")
     for name, case in cases():
         key = "CT" if case.rotor is not None else "CL"
         def solve_make(c=case):
@@ -104,6 +135,12 @@ def solves():
         err = float(jnp.max(jnp.abs(on.gamma - ox.gamma)) / jnp.max(jnp.abs(ox.gamma)))
         print(f"  {name}: solve native {tn * 1e3:8.1f} ms, JAX {tx * 1e3:8.1f} ms, "
               f"{tx / tn:5.2f}x (circulation diff {err:.1e})")
+        fl, pairs = xla_flops(case), kernel_pairs(case)
+        fk = pairs * FLOP_PER_PAIR
+        print(f"  {name}: XLA's flop count {fl:.2e} and "
+              f"{pairs:.2e} kernel pairs x {FLOP_PER_PAIR} = {fk:.2e} flop; at the dgemm rate "
+              f"{fl / rate * 1e3:.3f} / {fk / rate * 1e3:.3f} ms: compiled solve "
+              f"{tn / (fl / rate):.0f}x / {tn / (fk / rate):.1f}x that (target <= 10)")
 
         if case.surfaces[0].ns * case.surfaces[0].nc > 256:
             continue  # the 16 x 64 wing: the solve target only (its gradient takes minutes)

@@ -25,7 +25,9 @@ from pathlib import Path
 import jax
 
 OFF = ("", "0", "off", "none", "false", "no")
-MIN_COMPILE_TIME_S = 0.2  # programs that compile faster than this are not written to disk
+MIN_COMPILE_TIME_S = 0.05  # programs that compile faster than this are not written to disk
+# (eager single operations compile in 10-30 ms and stay out; the t = 0 nodes and geometry
+# checks, 0.1-0.2 s each, are loaded from disk instead: issue 12, session 16)
 
 _state = {"dir": None, "configured": False}
 

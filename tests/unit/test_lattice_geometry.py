@@ -310,3 +310,30 @@ def test_static_floats_are_exactly_the_documented_ones():
     g = jax.grad(lambda c: f.solve_case(c).mean["CD"], allow_int=True)(
         plunging_wing_case(nc=1, ns=2, harmonics=1, rows=4))
     assert np.isfinite(float(g.omega)) and float(g.omega) != 0.0
+
+
+def test_nodes_at_rest_is_the_geometrys_own_nodes_in_one_program():
+    """The t = 0 nodes the defaults and checks take (one compiled program per geometry
+    structure, numpy out) equal ``nodes()`` evaluated op by op, for a twisted, swept,
+    dihedral wing with distributions, a rotor blade and a user mesh; a traced geometry gets
+    its own tracer back; the motion at several times equals ``apply`` at each."""
+    from fduvlm.core.geometry import MeshGeometry, RotorBlade, Wing, nodes_at_rest
+    from fduvlm.core.kinematics import Plunge, positions_at
+
+    wing = Wing(span=6.0, root_chord=1.2, tip_chord=0.5, sweep=0.3, dihedral=0.1, twist=-0.05,
+                incidence=0.07, origin=(0.1, 0.0, 0.2), nc=3, ns=8, spacing_span="cosine",
+                twist_dist=(0.0, -0.02, -0.06), chord_dist=(1.0, 0.9, 0.8))
+    blade = RotorBlade(nc=2, ns=5)
+    mesh = MeshGeometry.from_array(np.asarray(wing.nodes()) + 0.5)
+    for g in (wing, blade, mesh):
+        X = nodes_at_rest(g)
+        assert isinstance(X, np.ndarray) and X.shape == (g.nc + 1, g.ns + 1, 3)
+        np.testing.assert_allclose(X, np.asarray(g.nodes()), rtol=0, atol=1e-14)
+    seen = []
+    jax.jit(lambda s: seen.append(nodes_at_rest(wing.replace(span=s))) or 0.0)(5.0)
+    assert isinstance(seen[0], jax.core.Tracer)
+    m, X0, t = Plunge(amplitude=0.3), nodes_at_rest(wing), np.array([0.0, 0.2, 0.9])
+    P = positions_at(m, X0, t, 4.0)
+    for k in range(t.size):
+        np.testing.assert_allclose(P[k], np.asarray(m.apply(jnp.asarray(X0), t[k], 4.0)),
+                                   rtol=0, atol=1e-14)

@@ -74,7 +74,7 @@ print(json.dumps({"dir": cache_dir(), "hits": len(hits), "CL": float(r.mean["CL"
 
 def test_second_process_loads_the_compiled_solve_from_the_cache(tmp_path):
     d = tmp_path / "cache"
-    # every program written, however fast it compiled: with fduvlm's 0.2 s threshold a program
+    # every program written, however fast it compiled: with fduvlm's 0.05 s threshold a program
     # that compiles in about that time is written by whichever process the load slowed down
     # (seen once: the t = 0 geometry check, written by the second process only)
     env = {"FDUVLM_CACHE_DIR": str(d), "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
@@ -83,11 +83,12 @@ def test_second_process_loads_the_compiled_solve_from_the_cache(tmp_path):
     files = sorted(p.name for p in d.iterdir())
     assert any(n.startswith("jit_solve_case") for n in files), files
     assert any(n.startswith("jit__geometry_at_instances") for n in files), files
+    assert any(n.startswith("jit__nodes_program") for n in files), files  # t = 0 nodes
     second = json.loads(_run(_SOLVE, env).stdout.splitlines()[-1])
     assert second["hits"] >= 2 and first["hits"] == 0
     assert second["CL"] == first["CL"]
     # fduvlm's programs are not compiled anew: the second process loads them
-    ours = ("jit_solve_case", "jit__geometry_at_instances")
+    ours = ("jit_solve_case", "jit__geometry_at_instances", "jit__nodes_program")
     assert [n for n in sorted(p.name for p in d.iterdir()) if n.startswith(ours)] == \
         [n for n in files if n.startswith(ours)]
 

@@ -21,8 +21,8 @@ from ..errors import (
     owned,
 )
 from .biot_savart import DEFAULT_BUDGET, DEFAULT_CORE, MAX_CORE, MIN_CORE, PRECISIONS
-from .geometry import Geometry, MirrorHalf, check_mirrored, pytree
-from .kinematics import Motion, Steady
+from .geometry import Geometry, MirrorHalf, check_mirrored, nodes_at_rest, pytree
+from .kinematics import Motion, Steady, positions_at
 
 MAX_SPEED = 1e4  # m/s: far beyond incompressible flow, below any overflow of dt or rows
 
@@ -508,8 +508,8 @@ class Case:
         T = 2.0 * np.pi / float(self.omega)
         times = (np.arange(2 * M) / (2 * M) * T) if self.moving else np.zeros(1)
         for s in self.whole_surfaces():
-            for t in times:
-                X = np.asarray(s.motion.apply(s.geometry.nodes(), float(t), self.omega))
+            for t, X in zip(times, positions_at(s.motion, nodes_at_rest(s.geometry), times,
+                                                self.omega), strict=True):
                 check_mirrored(X, f"surface {s.name!r} at t = {t:.4g} s (its motion)")
 
     def steady_in_rotor_frame(self, traced_ok=False):

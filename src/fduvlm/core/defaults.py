@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..errors import check_int, check_positive
+from .geometry import nodes_at_rest
 
 
 def wing_reference(wing, moment_fraction: float = 0.25):
@@ -59,14 +60,14 @@ def surface_reference(surfaces, velocity, up=(0.0, 0.0, 1.0)):
     y = _lateral_axis(velocity, u)
     area, pts = 0.0, []
     for s in surfaces:
-        X = np.asarray(s.geometry.nodes(), dtype=float)
+        X = nodes_at_rest(s.geometry)
         d1 = X[1:, 1:] - X[:-1, :-1]
         d2 = X[:-1, 1:] - X[1:, :-1]
         area += float(np.sum(np.abs(np.cross(d1, d2) @ u)) / 2.0)
         pts.append(X.reshape(-1, 3))
     P = np.concatenate(pts)
     span = float(np.ptp(P @ y))
-    X0 = np.asarray(surfaces[0].geometry.nodes(), dtype=float)
+    X0 = nodes_at_rest(surfaces[0].geometry)
     mid = X0[:, X0.shape[1] // 2]
     point = mid[0] + 0.25 * (mid[-1] - mid[0])
     return Reference(area=area, chord=area / span, span=span,
@@ -96,7 +97,7 @@ def lattice_measures(grids):
 
 
 def _nodes_at_rest(surfaces):
-    return [s.geometry.nodes() for s in surfaces]
+    return [nodes_at_rest(s.geometry) for s in surfaces]
 
 
 def lattice_chord(surfaces):
@@ -114,9 +115,9 @@ def lattice_area(surfaces):
 
 def surfaces_size(surfaces):
     """Largest extent of the lattice (m) and the chord of the first surface (m)."""
-    P = np.concatenate([np.asarray(s.geometry.nodes(), dtype=float).reshape(-1, 3)
+    P = np.concatenate([nodes_at_rest(s.geometry).reshape(-1, 3)
                         for s in surfaces])
-    X0 = np.asarray(surfaces[0].geometry.nodes(), dtype=float)
+    X0 = nodes_at_rest(surfaces[0].geometry)
     chord = float(np.max(np.linalg.norm(X0[-1] - X0[0], axis=-1)))
     return float(np.max(np.ptp(P, axis=0))), chord
 

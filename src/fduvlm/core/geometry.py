@@ -116,6 +116,23 @@ def rotate(v, axis, angle):
     return v * c + jnp.cross(k, v) * s + k * kv * (1.0 - c)
 
 
+@jax.jit
+def _nodes_program(geometry):
+    return geometry.nodes()
+
+
+def nodes_at_rest(geometry):
+    """The nodes ``[nc+1, ns+1, 3]`` of ``geometry`` at t = 0 as numpy (m), evaluated by one
+    compiled program per geometry structure (``jax.jit``, cached) instead of op by op: eager
+    JAX compiled each of the ~30 operations of a :class:`Wing`'s ``nodes()`` on its own, about
+    1 s of a process's first case (issue 12's validation in numpy). A geometry with a traced
+    leaf returns its own ``nodes()`` (a tracer), which the callers' ``np.asarray`` refuses as
+    before."""
+    if any(_is_traced(x) for x in jax.tree_util.tree_leaves(geometry)):
+        return geometry.nodes()
+    return np.asarray(_nodes_program(geometry), dtype=float)
+
+
 class Geometry:
     """Base of every lifting-surface geometry (theory sec. 4), as :class:`~fduvlm.Motion` is
     of the motions: ``nc`` and ``ns`` (chordwise and spanwise panels, static), ``name``,
@@ -496,7 +513,7 @@ class MirrorHalf(Geometry):
         concrete; j toward +y where they are traced)."""
         upper = True
         try:
-            X = np.asarray(geometry.nodes(), dtype=float)
+            X = nodes_at_rest(geometry)
             upper = bool(X[0, -1, 1] >= X[0, 0, 1])
         except Exception:  # traced nodes: a Wing's j runs toward +y
             pass

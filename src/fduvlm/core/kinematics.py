@@ -271,6 +271,19 @@ def same_rigid_motion(motions) -> bool:
     return True
 
 
+@jax.jit
+def _positions_program(motion, X0, times, omega):
+    return jax.vmap(lambda t: motion.apply(X0, t, omega))(times)
+
+
+def positions_at(motion, X0, times, omega):
+    """``motion`` applied to the nodes ``X0`` at every time of ``times[K]``: numpy
+    ``[K, ...X0.shape]``, one compiled program per structure instead of eager operations
+    (for the checks of concrete cases)."""
+    return np.asarray(_positions_program(motion, jnp.asarray(X0, dtype=float),
+                                         jnp.asarray(times, dtype=float), omega))
+
+
 def positions_and_velocities(fn, t):
     """``(fn(t), d fn/dt)`` by forward-mode autodiff in ``t`` (eq. 5.5)."""
     t = jnp.asarray(t, dtype=float)

@@ -7,22 +7,34 @@ from pathlib import Path
 import numpy as np
 
 
+class _Figures:
+    """The two figure makers of pyplot that fduvlm uses (``subplots``, ``figure``) and
+    ``Rectangle``, on :class:`matplotlib.figure.Figure` without pyplot: no pyplot import
+    (0.45 s of a process's first plot, issue 12), no global figure state to close, nothing
+    to pick a GUI backend for (a figure writes itself through Agg)."""
+
+    def __init__(self):
+        from matplotlib.figure import Figure
+        from matplotlib.patches import Rectangle
+
+        self._figure, self.Rectangle = Figure, Rectangle
+
+    def figure(self, figsize=None):
+        return self._figure(figsize=figsize)
+
+    def subplots(self, nrows=1, ncols=1, figsize=None, **kwargs):
+        fig = self._figure(figsize=figsize)
+        return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return _Figures()
 
 
 def _save(fig, path, dpi=120):
-    """Lay out, write and close ``fig``; returns the path."""
-    import matplotlib.pyplot as plt
-
+    """Lay out and write ``fig``; returns the path."""
     fig.tight_layout()
     fig.savefig(path, dpi=dpi)
-    plt.close(fig)
     return Path(path)
 
 

@@ -7,9 +7,9 @@ the marching periodic state exactly; marching: 40 periods). The smallest N and t
 number of periods that reach it are found, and the shortest wake (whole periods of rows) with
 which the frequency solve at that N still does - the march's wake is as long as it has
 marched, at most the case's rows, so each method runs with the wake it needs; then both are
-timed: first call (with JIT
-compilation) and repeated call (the compiled solve against the compiled march, neither with
-the results and checks of the user-facing calls), side by side in one run.
+timed: first call (with JIT compilation) and repeated call (least of 7; the compiled solve
+against the compiled march, neither with the results and checks of the user-facing calls),
+side by side in one run.
 
 Run: python benchmarks/bench_frequency_vs_marching.py
 """
@@ -26,6 +26,7 @@ from fduvlm.cases import plunging_wing_case, rotor_case
 from fduvlm.reference import march, march_results
 
 TOL = 1e-3
+REPEAT = 7  # repeated calls: the least of 7
 
 
 def amp(res, name, k=1):
@@ -35,6 +36,16 @@ def amp(res, name, k=1):
 
 def freq_amp(case, name, k=1):
     return amp(api.results_from_solution(case, jax.jit(f.solve_case)(case)), name, k)
+
+
+def least(fn, n=REPEAT):
+    """The least wall time of ``n`` calls (a call slowed by another job does not count)."""
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return min(ts)
 
 
 def timed_frequency(case):
@@ -47,14 +58,8 @@ def timed_frequency(case):
     # f.solve adds the results and the post-solve checks (proximity, reference, flags)
     solve = jax.jit(f.solve_case)
     jax.block_until_ready(solve(case).gamma)
-    t0 = time.perf_counter()
-    for _ in range(3):
-        jax.block_until_ready(solve(case).gamma)
-    rep = (time.perf_counter() - t0) / 3
-    t0 = time.perf_counter()
-    for _ in range(3):
-        f.solve(case, validate=False)
-    r.extra["api_repeated_s"] = (time.perf_counter() - t0) / 3
+    rep = least(lambda: jax.block_until_ready(solve(case).gamma))
+    r.extra["api_repeated_s"] = least(lambda: f.solve(case, validate=False))
     return r, first, rep
 
 
@@ -64,10 +69,7 @@ def timed_marching(case, periods):
     t0 = time.perf_counter()
     r, _ = march_results(case, periods=periods, progress=False)
     first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for _ in range(3):
-        march(case, periods=periods, progress=False)
-    rep = (time.perf_counter() - t0) / 3
+    rep = least(lambda: march(case, periods=periods, progress=False))
     return r, first, rep
 
 

@@ -79,9 +79,15 @@ t5 = time.perf_counter()
 res = fduvlm.solve(case, meta["name"])  # the compiled program is reused (in-process cache)
 write_outputs(res, Path(sys.argv[2]))
 t6 = time.perf_counter()
+again = []  # the compiled solve called again (not part of the first answer)
+for _ in range(5):
+    ta = time.perf_counter()
+    jax.block_until_ready(exe(case))
+    again.append(time.perf_counter() - ta)
 print(json.dumps({"import": t1 - t0, "validate": t2 - t1, "trace": t3 - t2,
                   "lower+compile": t4 - t3, "solve": t5 - t4, "results+write": t6 - t5,
-                  "total": t6 - t0, "CL1": float(abs(complex(*res.fourier["CL"][1:3])))}))
+                  "total": t6 - t0, "solve_again": min(again),
+                  "CL1": float(abs(complex(*res.fourier["CL"][1:3])))}))
 """
 
 
@@ -152,7 +158,7 @@ def main():
         name = f"fduvlm stages, {label} cache"
         ex = min(rows[name], key=lambda r: r[0])[1]
         print(f"  stages ({label}): " + ", ".join(f"{k} {v:.2f}" for k, v in ex.items()
-                                                 if k not in ("CL1",)))
+                                                 if k not in ("CL1", "solve_again")))
     ptera = "PteraSoftware process, cold numba cache"
     if ptera in rows:
         pc, pw = best(ptera), best("PteraSoftware process, warm numba cache")
@@ -163,9 +169,13 @@ def main():
               f"fduvlm warm / Ptera cold {fw / pc:.3f} (target <= 0.2); "
               f"fduvlm warm / Ptera warm {fw / pw:.3f}")
         st = min(rows["fduvlm stages, warm cache"], key=lambda r: r[0])[1]
-        pwx = min(rows["PteraSoftware process, warm numba cache"], key=lambda r: r[0])[1]
-        print(f"  solve alone (warm caches): Ptera {pwx['solve']:.2f} s / fduvlm "
-              f"{st['solve']:.3f} s = {pwx['solve'] / st['solve']:.0f}x (target >= 100x)")
+        warm = [x for _, x in rows["fduvlm stages, warm cache"]]
+        first = min(x["solve"] for x in warm)
+        again = min(x["solve_again"] for x in warm)
+        ps = min(x["solve"] for _, x in rows["PteraSoftware process, warm numba cache"])
+        print(f"  solve alone (warm caches, least of the runs): Ptera {ps:.2f} s / fduvlm's "
+              f"first call {first:.3f} s = {ps / first:.0f}x, its compiled solve called again "
+              f"(least of 5) {again:.3f} s = {ps / again:.0f}x (target >= 100x)")
         print(f"  first-harmonic CL amplitude: fduvlm {st['CL1']:.4f}, PteraSoftware "
               f"(last period, half peak-to-peak) {px['CL_amplitude']:.4f}")
     else:

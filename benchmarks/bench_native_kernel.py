@@ -82,7 +82,7 @@ def kernels():
 
 def cases():
     paper, _ = load_case(builtin_case_path("plunging_wing"))
-    out = [("paper case 4x16, N=3, 80 rows", paper)]
+    out = [(f"paper case 4x16, N=3, {paper.n_wake_rows} rows", paper)]
     out.append(("rotor 2 blades 2x8, N=4, 72 rows",
                 rotor_case(radius=1.0, chord=0.1, blades=2, omega=20.0, advance_ratio=0.3,
                            nc=2, ns=8, harmonics=4, rows=72, spacing="cosine")))

@@ -15,6 +15,12 @@ def timed(fn, *args):
     return out, time.perf_counter() - t0
 
 
+def least(fn, n=7):
+    """The least time of ``n`` calls of ``fn()`` (each waited for): a call slowed by another
+    job does not count."""
+    return min(timed(fn)[1] for _ in range(n))
+
+
 def side_by_side(cases, fns, repeats=5):
     """``(best, out)``: ``best[variant, name]`` the least time of ``fns[name](cases[variant])``
     over ``repeats`` alternating calls, ``out[variant]`` the tuple of the first outputs."""

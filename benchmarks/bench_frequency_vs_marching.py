@@ -19,6 +19,7 @@ import time
 
 import jax
 import numpy as np
+from _side_by_side import least  # benchmarks/_side_by_side.py
 
 import fduvlm as f
 from fduvlm import _compile, api
@@ -38,16 +39,6 @@ def freq_amp(case, name, k=1):
     return amp(api.results_from_solution(case, jax.jit(f.solve_case)(case)), name, k)
 
 
-def least(fn, n=REPEAT):
-    """The least wall time of ``n`` calls (a call slowed by another job does not count)."""
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return min(ts)
-
-
 def timed_frequency(case):
     _compile.CACHE.clear()
     jax.clear_caches()
@@ -58,8 +49,8 @@ def timed_frequency(case):
     # f.solve adds the results and the post-solve checks (proximity, reference, flags)
     solve = jax.jit(f.solve_case)
     jax.block_until_ready(solve(case).gamma)
-    rep = least(lambda: jax.block_until_ready(solve(case).gamma))
-    r.extra["api_repeated_s"] = least(lambda: f.solve(case, validate=False))
+    rep = least(lambda: solve(case).gamma, REPEAT)
+    r.extra["api_repeated_s"] = least(lambda: f.solve(case, validate=False), REPEAT)
     return r, first, rep
 
 
@@ -69,7 +60,7 @@ def timed_marching(case, periods):
     t0 = time.perf_counter()
     r, _ = march_results(case, periods=periods, progress=False)
     first = time.perf_counter() - t0
-    rep = least(lambda: march(case, periods=periods, progress=False))
+    rep = least(lambda: march(case, periods=periods, progress=False), REPEAT)
     return r, first, rep
 
 

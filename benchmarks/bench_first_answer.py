@@ -60,6 +60,8 @@ harmonics = 3
 DRIVER = r"""
 import json, sys, time
 t0 = time.perf_counter()
+from fduvlm.io.plot_process import PlotProcess
+plotter = PlotProcess()  # as the command line does: started before JAX is imported
 import jax
 import fduvlm
 from fduvlm import api
@@ -77,7 +79,7 @@ t4 = time.perf_counter()
 jax.block_until_ready(exe(case))
 t5 = time.perf_counter()
 res = fduvlm.solve(case, meta["name"])  # the compiled program is reused (in-process cache)
-write_outputs(res, Path(sys.argv[2]))
+write_outputs(res, Path(sys.argv[2]), plotter=plotter)
 t6 = time.perf_counter()
 again = []  # the compiled solve called again (not part of the first answer)
 for _ in range(5):

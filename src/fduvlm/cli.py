@@ -34,12 +34,15 @@ def _quiet_dropped_interrupt(unraisable):
     sys.__unraisablehook__(unraisable)
 
 
-def write_outputs(res, out, vtk=True, plots=True):
+def write_outputs(res, out, vtk=True, plots=True, plotter=None):
     """Write one run's files into ``out`` so that it never holds a mix of two runs: every file
     goes first into a fresh directory beside ``out``; only when all are written are an earlier
     run's files (:data:`OUTPUTS`) removed from ``out`` and the new ones moved in, results.json
     last. Unrelated files in ``out`` are kept; on any failure nothing of the new run is left
-    behind and ``out`` is as it was. Returns the names written (relative to ``out``)."""
+    behind and ``out`` is as it was. Returns the names written (relative to ``out``).
+    ``plotter``: a :class:`fduvlm.io.plot_process.PlotProcess` that draws the figures while
+    the VTK files and results.json are written (without one, or where it fails, they are
+    drawn here)."""
     import shutil
     import tempfile
 
@@ -55,15 +58,20 @@ def write_outputs(res, out, vtk=True, plots=True):
     names = []
     try:
         if plots:
-            from .io.plots import plot_circulation, plot_coefficients
+            from .io import plots as figures
 
-            plot_coefficients(res, tmp / "coefficients.png")
-            plot_circulation(res, tmp / "circulation.png")
+            jobs = [("coefficients", figures.coefficient_data(res), tmp / "coefficients.png"),
+                    ("circulation", figures.circulation_data(res), tmp / "circulation.png")]
+            drawing = plotter is not None and plotter.draw(jobs)
+            if not drawing:
+                _draw_here(jobs)
             names += ["coefficients.png", "circulation.png"]
         if vtk:
             write_vtk(res, tmp / "vtk")
             names += ["vtk/bound.pvd", "vtk/wake.pvd"]
         write_results(res, tmp)
+        if plots and drawing and not plotter.wait():
+            _draw_here(jobs)  # the process failed: the same figures, drawn here
         if _INTERRUPTED[0]:  # a Ctrl-C whose KeyboardInterrupt was dropped on the way here
             raise KeyboardInterrupt
         for n in OUTPUTS:  # the earlier run, as a whole
@@ -79,8 +87,18 @@ def write_outputs(res, out, vtk=True, plots=True):
         raise FduvlmInputError("output", str(out), f"could not be written ({e.strerror}); "
                                "nothing of this run was left there") from None
     finally:
+        if plotter is not None:
+            plotter.close()  # before the staging directory goes: nothing writes into it after
         shutil.rmtree(tmp, ignore_errors=True)
     return ["results.json"] + names
+
+
+def _draw_here(jobs):
+    from .io import plots as figures
+
+    for kind, data, path in jobs:
+        {"coefficients": figures.draw_coefficients,
+         "circulation": figures.draw_circulation}[kind](data, path)
 
 
 def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False, strict=False):
@@ -98,8 +116,20 @@ def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False, strict=False
         progress.set_enabled(before)
 
 
-@case_file_terms()  # errors name the inputs by their case-file keys
 def _run_case_file(path, out_dir, vtk, plots, quiet, strict):
+    # the figures' process first, before JAX is imported: it imports matplotlib meanwhile
+    from .io.plot_process import PlotProcess
+
+    plotter = PlotProcess() if plots else None
+    try:
+        return _solve_case_file(path, out_dir, vtk, plots, quiet, strict, plotter)
+    finally:
+        if plotter is not None:
+            plotter.close()
+
+
+@case_file_terms()  # errors name the inputs by their case-file keys
+def _solve_case_file(path, out_dir, vtk, plots, quiet, strict, plotter):
     from .api import solve
     from .cases import load_case
 
@@ -147,7 +177,7 @@ def _run_case_file(path, out_dir, vtk, plots, quiet, strict):
         res = solve(case, meta["name"], strict=strict)
     out = Path(out_dir)
     res.wall_time_s["total"] = time.perf_counter() - t0
-    names = write_outputs(res, out, vtk=vtk, plots=plots)
+    names = write_outputs(res, out, vtk=vtk, plots=plots, plotter=plotter)
     files = [out / n for n in names]
     if not quiet:
         print(res.summary())

@@ -278,3 +278,53 @@ def test_plots_draw_the_series_the_instances_and_the_circulation(tmp_path, monke
         y = np.asarray(ln.get_xdata())  # strip centres in metres over the 3 m span
         assert np.all(np.diff(y) > 0) and -1.5 < y[0] < -1.0 and 1.0 < y[-1] < 1.5
         np.testing.assert_allclose(y, -y[::-1], atol=1e-12)
+
+
+def test_figures_drawn_in_their_own_process_equal_those_drawn_here(tmp_path, monkeypatch,
+                                                                  small_plunge):
+    """The command line draws its two figures in a process of its own, which imports
+    matplotlib while the solver runs and never imports JAX (issue 12): the files it writes
+    equal those drawn in this process, byte for byte; where it fails (here: killed before
+    the figures are sent) or is switched off, write_outputs draws the same files itself."""
+    import os
+    import pickle
+
+    from fduvlm import solve
+    from fduvlm.cli import _draw_here, write_outputs
+    from fduvlm.io import plots
+    from fduvlm.io.plot_process import PlotProcess
+
+    res = solve(small_plunge)
+
+    def jobs(d):
+        d.mkdir()
+        return [("coefficients", plots.coefficient_data(res), d / "coefficients.png"),
+                ("circulation", plots.circulation_data(res), d / "circulation.png")]
+
+    here = jobs(tmp_path / "here")
+    _draw_here(here)
+    pp = PlotProcess()
+    assert pp.started and pp.draw(jobs(tmp_path / "there")) and pp.wait()
+    for name in ("coefficients.png", "circulation.png"):
+        assert (tmp_path / "there" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
+
+    # the drawing process imports no JAX (python -X importtime lists every module it imports)
+    payload = pickle.dumps([(k, d, str(tmp_path / f"it_{k}.png")) for k, d, _ in here])
+    p = subprocess.run([sys.executable, "-X", "importtime", "-m", "fduvlm.io.plot_process"],
+                       input=payload, capture_output=True, timeout=300)
+    assert p.returncode == 0 and p.stdout.strip() == b"ok", p.stderr[-2000:]
+    imported = [ln.rsplit(b"|", 1)[-1].strip() for ln in p.stderr.splitlines()]
+    assert b"matplotlib.figure" in imported
+    assert not [m for m in imported if m == b"jax" or m.startswith(b"jax.")]
+
+    broken = PlotProcess()
+    broken._proc.kill()
+    broken._proc.wait()
+    write_outputs(res, tmp_path / "fallback", vtk=False, plotter=broken)
+    monkeypatch.setenv("FDUVLM_PLOT_PROCESS", "0")
+    assert not PlotProcess().started
+    for name in ("coefficients.png", "circulation.png"):
+        assert (tmp_path / "fallback" / name).read_bytes() == \
+            (tmp_path / "here" / name).read_bytes()
+    assert sorted(os.listdir(tmp_path / "fallback")) == ["circulation.png", "coefficients.png",
+                                                         "results.json"]

@@ -208,21 +208,35 @@ def test_sampled_motion_interpolates_trigonometrically():
 
 
 def test_nearest_segment_equals_brute_force():
-    """The pruned k-d tree search (theory 3.2a) returns the brute-force minimum."""
+    """The cell-list search (theory 3.2a) returns the brute-force minimum: at scales from
+    1e-4 to 1e4, with zero-length segments (points: the overlap check's use), with the points
+    far from every segment (the cell side grows until a pair is found) and with pairs
+    evaluated a few at a time."""
     from fduvlm.core.lattice import nearest_segment
 
     rng = np.random.default_rng(3)
-    for _ in range(20):
-        p = rng.normal(size=(40, 3))
-        a = rng.normal(size=(60, 3))
-        b = a + rng.normal(scale=rng.uniform(0.05, 2.0), size=(60, 3))
+    for n in range(60):
+        scale = 10.0 ** rng.uniform(-4, 4)
+        p = rng.normal(size=(int(rng.integers(1, 60)), 3)) * scale
+        a = rng.normal(size=(int(rng.integers(1, 80)), 3)) * scale
+        b = a + rng.normal(scale=rng.uniform(0.05, 2.0), size=a.shape) * scale
+        if n % 3 == 1:
+            b[: len(b) // 2] = a[: len(b) // 2]  # some zero-length segments
+        if n % 5 == 2:
+            b = a.copy()  # points only
+        if n % 7 == 3:
+            p = p + 100.0 * scale  # far from every segment
         ab = b - a
-        t = np.clip(np.einsum("esk,sk->es", p[:, None] - a[None], ab) / np.sum(ab * ab, -1),
-                    0, 1)
+        t = np.clip(np.einsum("esk,sk->es", p[:, None] - a[None], ab)
+                    / np.maximum(np.sum(ab * ab, -1), 1e-300), 0, 1)
         d = np.linalg.norm(p[:, None] - (a[None] + t[..., None] * ab[None]), axis=-1)
-        got, e, s = nearest_segment(p, a, b)
+        got, e, s = nearest_segment(p, a, b, chunk=int(rng.integers(1, 500)))
         assert got == pytest.approx(d.min(), rel=1e-12, abs=1e-15)
         assert d[e, s] == pytest.approx(got, rel=1e-12, abs=1e-15)
+    with pytest.raises(ValueError, match="at least one point"):
+        nearest_segment(np.zeros((0, 3)), a, b)
+    p[0, 1] = np.nan  # no endless search for a pair: no distance
+    assert np.isnan(nearest_segment(p, a, b)[0])
 
 
 def test_a_user_geometry_subclasses_the_base_and_others_are_refused():

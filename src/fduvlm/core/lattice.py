@@ -102,19 +102,15 @@ def check_overlap(grids, names):
     the smaller panel size of a panel centroid of the other."""
     if len(grids) < 2:
         return
-    from scipy.spatial import cKDTree
-
     cen = [grid_centroids(X).reshape(-1, 3) for X in grids]
     size = [float(np.sqrt(_areas(X).min())) for X in grids]
-    trees = [cKDTree(c) for c in cen]
     for a in range(len(grids)):
         for b in range(a + 1, len(grids)):
             tol = 1e-6 * min(size[a], size[b])
-            d, _ = trees[b].query(cen[a], k=1)
-            j = int(np.argmin(d))
-            if d[j] <= tol:
+            d, _, _ = nearest_segment(cen[a], cen[b], cen[b])  # points as zero-length segments
+            if d <= tol:
                 raise FduvlmInputError(
-                    f"{names[a]} and {names[b]}", f"panel centroids {d[j]:.2e} m apart",
+                    f"{names[a]} and {names[b]}", f"panel centroids {d:.2e} m apart",
                     "two surfaces lie on top of each other (coincident lattices make the "
                     "influence matrix singular); move or remove one")
 
@@ -242,36 +238,67 @@ def grid_segments(R):
     return a, b
 
 
-def nearest_segment(points, a, b):
+def _point_segment_distance(p, a, b):
+    """Distance from ``p[..., 3]`` to the segment ``a -> b`` (broadcast)."""
+    ab = b - a
+    t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+
+
+_NEIGHBOURS = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
+
+
+def _cell_pairs(points, mid, lo, c):
+    """Every (point, segment) pair whose segment midpoint lies in one of the 27 cells of
+    side ``c`` around the point's cell (cells of a grid anchored at ``lo``): ``(e, s)``. A
+    midpoint within ``c`` of the point along every axis is always among them."""
+    ip = np.floor((points - lo) / c).astype(np.int64) + 1  # >= 1: a neighbour is >= 0
+    im = np.floor((mid - lo) / c).astype(np.int64) + 1
+    n = np.maximum(ip.max(0), im.max(0)) + 2
+    key = lambda q: q[..., 0] + n[0] * (q[..., 1] + n[1] * q[..., 2])  # noqa: E731
+    order = np.argsort(key(im), kind="stable")
+    sk = key(im)[order]
+    pk = key(ip[:, None, :] + _NEIGHBOURS[None]).ravel()  # [P * 27]
+    start = np.searchsorted(sk, pk, "left")
+    count = np.searchsorted(sk, pk, "right") - start
+    total = int(count.sum())
+    e = np.repeat(np.repeat(np.arange(len(points)), len(_NEIGHBOURS)), count)
+    ramp = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
+    return e, order[np.repeat(start, count) + ramp]
+
+
+def nearest_segment(points, a, b, chunk=1 << 20):
     """Smallest distance from any of ``points[E, 3]`` to any segment ``a[S] -> b[S]``, and
-    the point's and the segment's index: ``(d, e, s)`` (numpy, a k-d tree on the segment
-    midpoints prunes the pairs: a segment of half-length h whose midpoint lies farther than
-    ``d + h`` cannot be nearer than ``d``)."""
-    from scipy.spatial import cKDTree
+    the point's and the segment's index: ``(d, e, s)`` (numpy, exact; theory 3.2a).
 
+    A cell list on the segment midpoints prunes the pairs: with cells of side ``c``, every
+    segment whose midpoint lies within ``c`` of a point (along each axis) is found among the
+    27 cells around the point's, and a segment of half-length ``h`` nearer than ``d`` has its
+    midpoint within ``d + h``; so the least distance ``d`` found is exact once
+    ``d + h_max <= c``, and otherwise one more pass with ``c = d + h_max`` makes it so
+    (``c`` starts at ``2 h_max`` and doubles while no pair is found). Non-finite
+    coordinates give ``(nan, 0, 0)``."""
+    points, a, b = (np.asarray(x, float) for x in (points, a, b))
+    if len(points) == 0 or len(a) == 0:
+        raise ValueError("nearest_segment needs at least one point and one segment")
+    if not (np.isfinite(points).all() and np.isfinite(a).all() and np.isfinite(b).all()):
+        return float("nan"), 0, 0  # no distance to report (a solve that failed upstream)
     mid = 0.5 * (a + b)
-    half = 0.5 * np.linalg.norm(b - a, axis=-1)
-    hmax = float(half.max()) if half.size else 0.0
-    tree = cKDTree(mid)
-
-    def exact(p, idx):
-        ab = b[idx] - a[idx]
-        t = np.clip(np.sum((p - a[idx]) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-300),
-                    0.0, 1.0)
-        return np.linalg.norm(p - (a[idx] + t[:, None] * ab), axis=-1)
-
-    dm, im = tree.query(points)
-    upper = exact(points, im)  # each point's distance to the segment of its nearest midpoint
-    e0 = int(np.argmin(upper))
-    best = float(upper[e0])
-    cand = np.flatnonzero(dm - hmax < best)
-    near = tree.query_ball_point(points[cand], best + hmax)  # all candidates in one call
-    pe = np.repeat(cand, [len(n) for n in near])
-    if pe.size == 0:
-        return best, e0, int(im[e0])
-    ps = np.concatenate([np.asarray(n, dtype=int) for n in near])
-    d = exact(points[pe], ps)
-    k = int(np.argmin(d))
-    if d[k] < best:
-        return float(d[k]), int(pe[k]), int(ps[k])
-    return best, e0, int(im[e0])
+    hmax = float(0.5 * np.linalg.norm(b - a, axis=-1).max())
+    lo = np.minimum(points.min(0), mid.min(0))
+    extent = float(np.max(np.maximum(points.max(0), mid.max(0)) - lo))
+    c = max(2.0 * hmax, 1e-6 * extent, 1e-300)
+    if extent / c > 2.0**20:  # keep the cell keys within int64
+        c = extent / 2.0**20
+    best, be, bs = np.inf, 0, 0
+    while True:
+        e, s = _cell_pairs(points, mid, lo, c)
+        for k in range(0, len(e), chunk):
+            ek, sk = e[k:k + chunk], s[k:k + chunk]
+            d = _point_segment_distance(points[ek], a[sk], b[sk])
+            j = int(np.argmin(d))
+            if d[j] < best:
+                best, be, bs = float(d[j]), int(ek[j]), int(sk[j])
+        if best + hmax <= c:
+            return best, be, bs
+        c = best + hmax if np.isfinite(best) else 2.0 * c

@@ -32,9 +32,12 @@ def _plt():
 
 
 def _save(fig, path, dpi=120):
-    """Lay out and write ``fig``; returns the path."""
+    """Lay out and write ``fig``; returns the path. PNGs are written with zlib level 1 (the
+    default 6 spent about 40 ms a figure compressing line plots, for files about a third
+    smaller; issue 12)."""
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    kwargs = {"pil_kwargs": {"compress_level": 1}} if str(path).lower().endswith(".png") else {}
+    fig.savefig(path, dpi=dpi, **kwargs)
     return Path(path)
 
 
@@ -51,33 +54,50 @@ def _no_roundoff(ax, values):
     return False
 
 
-def plot_coefficients(results, path, names=None):
-    """Each coefficient's Fourier series over one period, with the instance values; rotors
-    CT, CQ, CP, wings CL, CD, Cm and the input power CPin."""
-    plt = _plt()
-    rotor = "CT" in results.fourier
+def coefficient_data(results, names=None):
+    """What :func:`draw_coefficients` draws, as plain numbers (numpy, no solver objects: a
+    plot process without JAX can draw it): each coefficient's Fourier series on 241 times of
+    the period, its instance values and its mean; rotors CT, CQ, CP, wings CL, CD, Cm and the
+    input power CPin."""
     from ..core.loads import ROTOR_COEFFICIENTS, WING_COEFFICIENTS
 
+    rotor = "CT" in results.fourier
     default = ROTOR_COEFFICIENTS if rotor else tuple(k for k in WING_COEFFICIENTS if k != "CY")
     names = names or [n for n in default if n in results.fourier
                       and (n != "CPin" or np.any(results.coefficients[n] != 0))]
     T = results.period
     t = np.linspace(0.0, T, 241)
-    fig, axes = plt.subplots(len(names), 1, figsize=(7, 1.9 * len(names) + 0.6), sharex=True)
+    return {"title": f"{results.name} (N = {results.harmonics})", "t": t / T,
+            "instances": np.asarray(results.time) / T,
+            "rows": [(n, np.asarray(results.coefficient(n, t)),
+                      np.asarray(results.coefficients[n], float), float(results.mean[n]))
+                     for n in names]}
+
+
+def draw_coefficients(data, path):
+    """Draw :func:`coefficient_data` into ``path``."""
+    plt = _plt()
+    rows = data["rows"]
+    fig, axes = plt.subplots(len(rows), 1, figsize=(7, 1.9 * len(rows) + 0.6), sharex=True)
     axes = np.atleast_1d(axes)
-    for ax, n in zip(axes, names, strict=True):
-        series = results.coefficient(n, t)
-        if _no_roundoff(ax, np.concatenate([series, results.coefficients[n]])):
-            series = np.full_like(series, results.mean[n])
-        ax.plot(t / T, series, "-", lw=1.5, label="Fourier series")
-        ax.plot(results.time / T, results.coefficients[n], "o", ms=5, label="instances")
-        ax.axhline(results.mean[n], color="0.6", lw=0.8, ls="--", label="period mean")
+    for ax, (n, series, values, mean) in zip(axes, rows, strict=True):
+        if _no_roundoff(ax, np.concatenate([series, values])):
+            series = np.full_like(series, mean)
+        ax.plot(data["t"], series, "-", lw=1.5, label="Fourier series")
+        ax.plot(data["instances"], values, "o", ms=5, label="instances")
+        ax.axhline(mean, color="0.6", lw=0.8, ls="--", label="period mean")
         ax.set_ylabel(n)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8, loc="best")
-    axes[0].set_title(f"{results.name} (N = {results.harmonics})", fontsize=10)
+    axes[0].set_title(data["title"], fontsize=10)
     axes[-1].set_xlabel("t / T")
     return _save(fig, path)
+
+
+def plot_coefficients(results, path, names=None):
+    """Each coefficient's Fourier series over one period, with the instance values; rotors
+    CT, CQ, CP, wings CL, CD, Cm and the input power CPin."""
+    return draw_coefficients(coefficient_data(results, names), path)
 
 
 def spanwise_stations(results, k):
@@ -94,44 +114,63 @@ def spanwise_stations(results, k):
     return le[:, 1], "y (m)"
 
 
+def circulation_data(results):
+    """What :func:`draw_circulation` draws, as plain numbers: per surface its spanwise
+    stations and their label, its bound circulation at instance 0 and its trailing-edge
+    circulation at every instance; the instances' t/T."""
+    surfaces, off = [], 0
+    for k, g in enumerate(results.surface_gamma):
+        s, label = spanwise_stations(results, k)
+        g = np.asarray(g)
+        ns = g.shape[2]
+        surfaces.append({"s": s, "label": label, "gamma0": g[0],
+                         "gamma_te": np.asarray(results.gamma_te)[:, off:off + ns]})
+        off += ns
+    return {"surfaces": surfaces, "t": np.asarray(results.time) / results.period}
+
+
+def draw_circulation(data, path):
+    """Draw :func:`circulation_data` into ``path``: the bound circulation of every surface
+    at instance 0 against the spanwise coordinate and the chordwise position (x/c of the
+    panel row), and the trailing-edge circulation against the spanwise coordinate at every
+    instance."""
+    plt = _plt()
+    surf = data["surfaces"]
+    fig, axes = plt.subplots(1 + len(surf), 1, figsize=(7, 2.2 * (1 + len(surf)) + 0.4))
+    axes = np.atleast_1d(axes)
+    vmax = max(float(np.abs(d["gamma0"]).max()) for d in surf) or 1.0
+    for k, (ax, d) in enumerate(zip(axes[:-1], surf, strict=True)):
+        s, g0 = d["s"], d["gamma0"]
+        nc = g0.shape[0]
+        edges = np.concatenate([[s[0] - 0.5 * (s[1] - s[0]) if s.size > 1 else s[0] - 0.5],
+                                0.5 * (s[1:] + s[:-1]),
+                                [s[-1] + 0.5 * (s[-1] - s[-2]) if s.size > 1 else s[0] + 0.5]])
+        im = ax.pcolormesh(edges, np.linspace(0.0, 1.0, nc + 1), g0, cmap="RdBu_r",
+                           vmin=-vmax, vmax=vmax, shading="flat")
+        ax.invert_yaxis()
+        ax.set_ylabel("chordwise x/c")
+        ax.set_xlabel(d["label"])
+        ax.set_title(f"surface {k}: bound ring circulation at t = 0", fontsize=9)
+        fig.colorbar(im, ax=ax, label="Gamma (m^2/s)")
+    ax = axes[-1]
+    for k, d in enumerate(surf):
+        for i, t in enumerate(data["t"]):
+            ax.plot(d["s"], d["gamma_te"][i], "-", lw=1.2, color=f"C{i % 10}",
+                    label=f"t/T = {t:.3f}" if k == 0 else None)
+    ax.set_xlabel(surf[-1]["label"])
+    ax.set_ylabel("Gamma_TE (m^2/s)")
+    ax.ticklabel_format(axis="y", useOffset=False)
+    ax.grid(alpha=0.3)
+    if len(data["t"]) <= 9:
+        ax.legend(fontsize=7, ncol=3)
+    return _save(fig, path)
+
+
 def plot_circulation(results, path):
     """Bound circulation of every surface at instance 0 against the spanwise coordinate and
     the chordwise position (x/c of the panel row), and the trailing-edge circulation against
     the spanwise coordinate at every instance."""
-    plt = _plt()
-    ns_surf = len(results.surface_gamma)
-    fig, axes = plt.subplots(1 + ns_surf, 1, figsize=(7, 2.2 * (1 + ns_surf) + 0.4))
-    axes = np.atleast_1d(axes)
-    vmax = max(float(np.abs(g[0]).max()) for g in results.surface_gamma) or 1.0
-    for ax, g, k in zip(axes[:-1], results.surface_gamma, range(ns_surf), strict=True):
-        s, label = spanwise_stations(results, k)
-        nc = g.shape[1]
-        edges = np.concatenate([[s[0] - 0.5 * (s[1] - s[0]) if s.size > 1 else s[0] - 0.5],
-                                0.5 * (s[1:] + s[:-1]),
-                                [s[-1] + 0.5 * (s[-1] - s[-2]) if s.size > 1 else s[0] + 0.5]])
-        im = ax.pcolormesh(edges, np.linspace(0.0, 1.0, nc + 1), g[0], cmap="RdBu_r",
-                           vmin=-vmax, vmax=vmax, shading="flat")
-        ax.invert_yaxis()
-        ax.set_ylabel("chordwise x/c")
-        ax.set_xlabel(label)
-        ax.set_title(f"surface {k}: bound ring circulation at t = 0", fontsize=9)
-        fig.colorbar(im, ax=ax, label="Gamma (m^2/s)")
-    ax = axes[-1]
-    off = 0
-    for k, g in enumerate(results.surface_gamma):
-        s, label = spanwise_stations(results, k)
-        ns = g.shape[2]
-        for i, t in enumerate(results.time):
-            ax.plot(s, results.gamma_te[i, off:off + ns], "-", lw=1.2, color=f"C{i % 10}",
-                    label=f"t/T = {t / results.period:.3f}" if k == 0 else None)
-        off += ns
-    ax.set_xlabel(label)
-    ax.set_ylabel("Gamma_TE (m^2/s)")
-    ax.ticklabel_format(axis="y", useOffset=False)
-    ax.grid(alpha=0.3)
-    if len(results.time) <= 9:
-        ax.legend(fontsize=7, ncol=3)
-    return _save(fig, path)
+    return draw_circulation(circulation_data(results), path)
 
 
 def plot_wakes(named, path, instance=0, title=""):

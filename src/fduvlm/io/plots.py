@@ -33,8 +33,7 @@ def _plt():
 
 def _save(fig, path, dpi=120):
     """Lay out and write ``fig``; returns the path. PNGs are written with zlib level 1 (the
-    default 6 spent about 40 ms a figure compressing line plots, for files about a third
-    smaller; issue 12)."""
+    default 6 spent about 25 ms more a figure, for files 10% smaller; issue 12)."""
     fig.tight_layout()
     kwargs = {"pil_kwargs": {"compress_level": 1}} if str(path).lower().endswith(".png") else {}
     fig.savefig(path, dpi=dpi, **kwargs)

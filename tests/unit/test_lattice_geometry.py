@@ -210,8 +210,8 @@ def test_sampled_motion_interpolates_trigonometrically():
 def test_nearest_segment_equals_brute_force():
     """The cell-list search (theory 3.2a) returns the brute-force minimum: at scales from
     1e-4 to 1e4, with zero-length segments (points: the overlap check's use), with the points
-    far from every segment (the cell side grows until a pair is found) and with pairs
-    evaluated a few at a time."""
+    far from every segment (the cell side grows until a pair is found), with one segment far
+    longer than the rest (cut into pieces) and with pairs evaluated a few at a time."""
     from fduvlm.core.lattice import nearest_segment
 
     rng = np.random.default_rng(3)
@@ -226,6 +226,8 @@ def test_nearest_segment_equals_brute_force():
             b = a.copy()  # points only
         if n % 7 == 3:
             p = p + 100.0 * scale  # far from every segment
+        if n % 4 == 0:
+            b[0] = a[0] + 50.0 * scale * rng.normal(size=3)  # one long segment: cut in pieces
         ab = b - a
         t = np.clip(np.einsum("esk,sk->es", p[:, None] - a[None], ab)
                     / np.maximum(np.sum(ab * ab, -1), 1e-300), 0, 1)

@@ -248,26 +248,55 @@ def _point_segment_distance(p, a, b):
 _NEIGHBOURS = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
 
 
-def _cell_pairs(points, mid, lo, c):
+def _cell_pairs(points, mid, lo, c, chunk):
     """Every (point, segment) pair whose segment midpoint lies in one of the 27 cells of
-    side ``c`` around the point's cell (cells of a grid anchored at ``lo``): ``(e, s)``. A
-    midpoint within ``c`` of the point along every axis is always among them."""
+    side ``c`` around the point's cell (cells of a grid anchored at ``lo``), as ``(e, s)``
+    index arrays of about ``chunk`` pairs at a time (whole points per batch). A midpoint
+    within ``c`` of the point along every axis is always among them."""
     ip = np.floor((points - lo) / c).astype(np.int64) + 1  # >= 1: a neighbour is >= 0
     im = np.floor((mid - lo) / c).astype(np.int64) + 1
     n = np.maximum(ip.max(0), im.max(0)) + 2
     key = lambda q: q[..., 0] + n[0] * (q[..., 1] + n[1] * q[..., 2])  # noqa: E731
     order = np.argsort(key(im), kind="stable")
     sk = key(im)[order]
-    pk = key(ip[:, None, :] + _NEIGHBOURS[None]).ravel()  # [P * 27]
+    pk = key(ip[:, None, :] + _NEIGHBOURS[None])  # [P, 27]
     start = np.searchsorted(sk, pk, "left")
     count = np.searchsorted(sk, pk, "right") - start
-    total = int(count.sum())
-    e = np.repeat(np.repeat(np.arange(len(points)), len(_NEIGHBOURS)), count)
-    ramp = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
-    return e, order[np.repeat(start, count) + ramp]
+    per_point = np.cumsum(count.sum(axis=1))
+    first = 0
+    while first < len(points):
+        done = per_point[first - 1] if first else 0
+        last = max(first + 1, int(np.searchsorted(per_point, done + chunk, "right")))
+        st, ct = start[first:last].ravel(), count[first:last].ravel()
+        total = int(ct.sum())
+        e = np.repeat(np.repeat(np.arange(first, last), len(_NEIGHBOURS)), ct)
+        ramp = np.arange(total) - np.repeat(np.cumsum(ct) - ct, ct)
+        yield e, order[np.repeat(st, ct) + ramp]
+        first = last
 
 
-def nearest_segment(points, a, b, chunk=1 << 20):
+def _pieces(a, b, extent, cap):
+    """Cut every segment longer than the 90th percentile of the lengths into equal pieces no
+    longer than it (the distance to a segment is the least over its pieces), so that one long
+    segment (a steady wake's single row, a far wake's coarse ring) does not set the cell size
+    for all: ``(a', b', owner)``, at most about ``cap`` pieces."""
+    half = 0.5 * np.linalg.norm(b - a, axis=-1)
+    h0 = max(float(np.percentile(half, 90)), 1e-9 * extent, 1e-300)
+    k = np.ceil(half / h0).astype(np.int64)
+    while k.sum() > cap:
+        h0 *= 2.0
+        k = np.ceil(half / h0).astype(np.int64)
+    k = np.maximum(k, 1)
+    if k.max() == 1:
+        return a, b, np.arange(len(a))
+    owner = np.repeat(np.arange(len(a)), k)
+    j = np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)
+    ab = (b - a)[owner]
+    kk = k[owner][:, None]
+    return a[owner] + (j[:, None] / kk) * ab, a[owner] + ((j[:, None] + 1) / kk) * ab, owner
+
+
+def nearest_segment(points, a, b, chunk=1 << 18):
     """Smallest distance from any of ``points[E, 3]`` to any segment ``a[S] -> b[S]``, and
     the point's and the segment's index: ``(d, e, s)`` (numpy, exact; theory 3.2a).
 
@@ -276,29 +305,32 @@ def nearest_segment(points, a, b, chunk=1 << 20):
     27 cells around the point's, and a segment of half-length ``h`` nearer than ``d`` has its
     midpoint within ``d + h``; so the least distance ``d`` found is exact once
     ``d + h_max <= c``, and otherwise one more pass with ``c = d + h_max`` makes it so
-    (``c`` starts at ``2 h_max`` and doubles while no pair is found). Non-finite
-    coordinates give ``(nan, 0, 0)``."""
+    (``c`` starts at ``2 h_max`` and doubles while no pair is found). Segments longer than
+    most are cut into pieces first, so that ``h_max`` is a typical half-length; pairs are
+    evaluated ``chunk`` at a time (bounded memory). Non-finite coordinates give
+    ``(nan, 0, 0)``."""
     points, a, b = (np.asarray(x, float) for x in (points, a, b))
     if len(points) == 0 or len(a) == 0:
         raise ValueError("nearest_segment needs at least one point and one segment")
     if not (np.isfinite(points).all() and np.isfinite(a).all() and np.isfinite(b).all()):
         return float("nan"), 0, 0  # no distance to report (a solve that failed upstream)
+    lo = np.minimum(points.min(0), np.minimum(a, b).min(0))
+    extent = float(np.max(np.maximum(points.max(0), np.maximum(a, b).max(0)) - lo))
+    a, b, owner = _pieces(a, b, extent, cap=4 * len(a) + 100_000)
     mid = 0.5 * (a + b)
     hmax = float(0.5 * np.linalg.norm(b - a, axis=-1).max())
-    lo = np.minimum(points.min(0), mid.min(0))
-    extent = float(np.max(np.maximum(points.max(0), mid.max(0)) - lo))
     c = max(2.0 * hmax, 1e-6 * extent, 1e-300)
     if extent / c > 2.0**20:  # keep the cell keys within int64
         c = extent / 2.0**20
     best, be, bs = np.inf, 0, 0
     while True:
-        e, s = _cell_pairs(points, mid, lo, c)
-        for k in range(0, len(e), chunk):
-            ek, sk = e[k:k + chunk], s[k:k + chunk]
+        for ek, sk in _cell_pairs(points, mid, lo, c, chunk):
+            if len(ek) == 0:
+                continue
             d = _point_segment_distance(points[ek], a[sk], b[sk])
             j = int(np.argmin(d))
             if d[j] < best:
-                best, be, bs = float(d[j]), int(ek[j]), int(sk[j])
+                best, be, bs = float(d[j]), int(ek[j]), int(owner[sk[j]])
         if best + hmax <= c:
             return best, be, bs
         c = best + hmax if np.isfinite(best) else 2.0 * c

@@ -64,14 +64,14 @@ def write_outputs(res, out, vtk=True, plots=True, plotter=None):
                     ("circulation", figures.circulation_data(res), tmp / "circulation.png")]
             drawing = plotter is not None and plotter.draw(jobs)
             if not drawing:
-                _draw_here(jobs)
+                figures.draw_figures(jobs)
             names += ["coefficients.png", "circulation.png"]
         if vtk:
             write_vtk(res, tmp / "vtk")
             names += ["vtk/bound.pvd", "vtk/wake.pvd"]
         write_results(res, tmp)
         if plots and drawing and not plotter.wait():
-            _draw_here(jobs)  # the process failed: the same figures, drawn here
+            figures.draw_figures(jobs)  # the process failed: the same figures, drawn here
         if _INTERRUPTED[0]:  # a Ctrl-C whose KeyboardInterrupt was dropped on the way here
             raise KeyboardInterrupt
         for n in OUTPUTS:  # the earlier run, as a whole
@@ -91,14 +91,6 @@ def write_outputs(res, out, vtk=True, plots=True, plotter=None):
             plotter.close()  # before the staging directory goes: nothing writes into it after
         shutil.rmtree(tmp, ignore_errors=True)
     return ["results.json"] + names
-
-
-def _draw_here(jobs):
-    from .io import plots as figures
-
-    for kind, data, path in jobs:
-        {"coefficients": figures.draw_coefficients,
-         "circulation": figures.draw_circulation}[kind](data, path)
 
 
 def run_case_file(path, out_dir, vtk=True, plots=True, quiet=False, strict=False):

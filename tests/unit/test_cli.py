@@ -290,7 +290,7 @@ def test_figures_drawn_in_their_own_process_equal_those_drawn_here(tmp_path, mon
     import pickle
 
     from fduvlm import solve
-    from fduvlm.cli import _draw_here, write_outputs
+    from fduvlm.cli import write_outputs
     from fduvlm.io import plots
     from fduvlm.io.plot_process import PlotProcess
 
@@ -302,7 +302,7 @@ def test_figures_drawn_in_their_own_process_equal_those_drawn_here(tmp_path, mon
                 ("circulation", plots.circulation_data(res), d / "circulation.png")]
 
     here = jobs(tmp_path / "here")
-    _draw_here(here)
+    plots.draw_figures(here)
     pp = PlotProcess()
     assert pp.started and pp.draw(jobs(tmp_path / "there")) and pp.wait()
     for name in ("coefficients.png", "circulation.png"):

@@ -91,9 +91,7 @@ def _main():
         jobs = pickle.load(sys.stdin.buffer)
     except EOFError:  # the parent closed the pipe without figures (no plots, or gone)
         return 1
-    for kind, data, path in jobs:
-        {"coefficients": plots.draw_coefficients,
-         "circulation": plots.draw_circulation}[kind](data, path)
+    plots.draw_figures(jobs)
     sys.stdout.write("ok\n")
     return 0
 

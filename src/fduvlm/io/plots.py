@@ -172,6 +172,15 @@ def plot_circulation(results, path):
     return draw_circulation(circulation_data(results), path)
 
 
+def draw_figures(jobs):
+    """Draw ``[(kind, data, path), ...]``, kind ``"coefficients"`` (data from
+    :func:`coefficient_data`) or ``"circulation"`` (:func:`circulation_data`): what the
+    command line's figures process does, and the run itself where that process fails."""
+    draw = {"coefficients": draw_coefficients, "circulation": draw_circulation}
+    for kind, data, path in jobs:
+        draw[kind](data, path)
+
+
 def plot_wakes(named, path, instance=0, title=""):
     """3-D view of the wake sheets of several results (``[(label, results), ...]``)."""
     plt = _plt()

@@ -30,6 +30,7 @@ from ..errors import (
     check_vector3,
     owned,
 )
+from .lattice import materialize
 
 SPACINGS = ("uniform", "cosine")
 WING_SPACINGS = SPACINGS + ("cosine-halves",)
@@ -111,7 +112,8 @@ def spline_weights(stations_, x):
 def rotate(v, axis, angle):
     """Rodrigues rotation of vectors ``v[..., 3]`` about unit ``axis`` by ``angle`` (eq. 4.5)."""
     k = axis / jnp.linalg.norm(axis)
-    c, s = jnp.cos(angle), jnp.sin(angle)
+    # computed once: XLA would evaluate them again for every coordinate it fuses them into
+    c, s = materialize(jnp.stack([jnp.cos(angle), jnp.sin(angle)]))
     kv = jnp.sum(v * k, axis=-1, keepdims=True)
     return v * c + jnp.cross(k, v) * s + k * kv * (1.0 - c)
 

@@ -11,10 +11,37 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..errors import FduvlmInputError
+
+
+@jax.custom_jvp
+def materialize(x):
+    """``x``, computed once into memory before its consumers read it (theory 3.9).
+
+    XLA fuses an elementwise producer into each consumer and recomputes it per element read:
+    the wake nodes' kinematics (a sine and a cosine per node coordinate) were evaluated again
+    for every segment endpoint gathered from them, 40% of a small rotor's solve. XLA:CPU drops
+    ``lax.optimization_barrier``; a ``while_loop`` whose trip count it cannot know is a
+    boundary no fusion crosses. The loop runs only if ``x``'s first element is NaN, and then
+    returns all NaN; otherwise it does not run and returns ``x`` bit for bit. The tangent is
+    the identity (linear, so reverse mode transposes it)."""
+    if x.size == 0:
+        return x
+    flag = jnp.isnan(x.ravel()[0]).astype(jnp.int32)
+
+    def body(c):
+        return jnp.full_like(c[0], jnp.nan), c[1] + 1
+
+    return jax.lax.while_loop(lambda c: c[1] < flag, body, (x, jnp.int32(0)))[0]
+
+
+@materialize.defjvp
+def _materialize_jvp(primals, tangents):
+    return materialize(primals[0]), tangents[0]
 
 
 def ring_nodes(X):

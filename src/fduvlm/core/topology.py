@@ -10,7 +10,7 @@ from functools import lru_cache
 import jax.numpy as jnp
 import numpy as np
 
-from .lattice import GridTopology
+from .lattice import GridTopology, materialize
 
 
 @dataclass(frozen=True)
@@ -85,4 +85,7 @@ def case_topology(case) -> Topology:
 
 
 def segments(nodes, top: GridTopology):
+    """Endpoints ``(a, b)`` ``[..., S, 3]`` of the segments of ``top`` from its nodes
+    ``[..., N, 3]``, gathered from the nodes computed once (:func:`materialize`)."""
+    nodes = materialize(nodes)
     return nodes[..., top.seg_a, :], nodes[..., top.seg_b, :]

@@ -43,12 +43,10 @@ import numpy as np
 SOURCE = Path(__file__).with_name("biot_savart.cc")
 # no fused multiply-adds (-ffp-contract=off): a zero-length segment or a point on a segment's
 # line keeps the exact cancellations of the JAX kernel (with them, r1 x r2 and u of a
-# zero-length segment were 1e-17 instead of 0, and its tangent 1e299). OpenMP threads over a
-# chunk's points where the compiler has it; otherwise one thread (-fopenmp-simd).
-COMMON = ("-std=c++17", "-O3", "-march=native", "-fno-math-errno", "-ffp-contract=off",
-          "-shared", "-fPIC", "-w")
-FLAGS = COMMON + ("-fopenmp",)
-FLAGS_NO_OPENMP = COMMON + ("-fopenmp-simd",)
+# zero-length segment were 1e-17 instead of 0, and its tangent 1e299). -fopenmp-simd: the simd
+# pragmas only; the threads over a chunk's points are XLA's own (its FFI thread pool).
+FLAGS = ("-std=c++17", "-O3", "-march=native", "-fno-math-errno", "-ffp-contract=off",
+         "-fopenmp-simd", "-shared", "-fPIC", "-w")
 TARGETS = ("fduvlm_velocity", "fduvlm_normalwash", "fduvlm_velocity_jvp",
            "fduvlm_velocity_vjp", "fduvlm_normalwash_jvp", "fduvlm_normalwash_vjp",
            "fduvlm_normalwash_rings", "fduvlm_normalwash_rings_vjp")
@@ -106,12 +104,9 @@ def _build(path: Path, cxx: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".build.", suffix=".so")
     os.close(fd)
     try:
-        for flags in (FLAGS, FLAGS_NO_OPENMP):  # without OpenMP if the compiler lacks it
-            cmd = [cxx, *flags, "-I", jax.ffi.include_dir(), str(SOURCE), "-o", tmp]
-            r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-            if not r.returncode:
-                break
-        else:
+        cmd = [cxx, *FLAGS, "-I", jax.ffi.include_dir(), str(SOURCE), "-o", tmp]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        if r.returncode:
             raise RuntimeError(f"{Path(cxx).name} exited with {r.returncode}: "
                                f"{(r.stderr or r.stdout).strip()[-400:]}")
         os.chmod(tmp, 0o755)
@@ -168,8 +163,7 @@ def _load():
     except Exception as e:  # any failure leaves the JAX kernel in place
         _state["why"] = f"{e.__class__.__name__}: {e}"
         return None
-    _state.update(lib=lib, path=str(path), why="loaded", openmp=bool(lib.fduvlm_openmp()),
-                  threads=n_threads if lib.fduvlm_openmp() else 1)
+    _state.update(lib=lib, path=str(path), why="loaded", threads=n_threads)
     return lib
 
 

@@ -16,10 +16,9 @@
 #include <algorithm>
 #include <cstdint>
 #include <vector>
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include <atomic>
+#include <memory>
+#include <thread>
 
 #include "xla/ffi/api/ffi.h"
 
@@ -29,26 +28,45 @@ namespace {
 
 constexpr double kFourPiInv = 0.25 / 3.14159265358979323846;
 
-// Threads over a chunk's points (fduvlm_set_threads; 1 without OpenMP). A chunk below
-// kParallelPairs pairs runs on one thread (the fork would cost more than it saves).
+// Threads over a chunk's points (fduvlm_set_threads): the points are cut into nt fixed
+// blocks of rows, run on XLA's own intra-op thread pool (the FFI ThreadPool) and the calling
+// thread. A chunk below kParallelPairs pairs runs on one thread (the hand-off would cost more
+// than it saves). OpenMP threads did this before: their team spun beside XLA's own pool
+// threads on the same cores between calls, and a small solve's kernel calls ran 2-3x slower
+// than on one thread (theory 3.8).
 int g_threads = 1;
 constexpr int64_t kParallelPairs = 16384;
 
-inline int threads_for(int64_t pairs) {
-#ifdef _OPENMP
-  return pairs >= kParallelPairs ? g_threads : 1;
-#else
-  (void)pairs;
-  return 1;
-#endif
-}
+inline int threads_for(int64_t pairs) { return pairs >= kParallelPairs ? g_threads : 1; }
 
-inline int thread_id() {
-#ifdef _OPENMP
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
+// body(k, i0, i1) for the blocks k = 0..nt-1 of rows [c k / nt, c (k+1) / nt): block k always
+// gets the same rows and its own scratch and accumulators (index k), whichever thread runs it,
+// so the result does not depend on the scheduling. The caller takes blocks too and returns
+// when every block is done; a pool task that starts after that finds none left and touches
+// only the shared counters it holds.
+template <class F>
+void for_blocks(ffi::ThreadPool& pool, int64_t c, int nt, const F& body) {
+  if (nt <= 1 || c < 2) {
+    body(0, int64_t{0}, c);
+    return;
+  }
+  struct Counters {
+    std::atomic<int> next{0}, done{0};
+  };
+  auto st = std::make_shared<Counters>();
+  const F* fn = &body;
+  auto run = [st, fn, c, nt]() {
+    for (int k = st->next.fetch_add(1); k < nt; k = st->next.fetch_add(1)) {
+      (*fn)(k, c * k / nt, c * (k + 1) / nt);
+      st->done.fetch_add(1, std::memory_order_release);
+    }
+  };
+  for (int t = 1; t < nt; ++t) {
+    auto task = run;
+    pool.Schedule(std::move(task));
+  }
+  run();
+  while (st->done.load(std::memory_order_acquire) < nt) std::this_thread::yield();
 }
 
 struct Table {
@@ -81,21 +99,9 @@ inline Table table_of(const ffi::Buffer<ffi::F64>& t) {
   const double d2 = T.rx[j] * r2x + T.ry[j] * r2y + T.rz[j] * r2z;              \
   const double f = kFourPiInv * (d1 * sb - d2 * sa) * q;
 
-ffi::Error velocity_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
-                         ffi::Buffer<ffi::F64> gamma, ffi::Buffer<ffi::F64> e2b,
-                         ffi::ResultBuffer<ffi::F64> out) {
-  const Table T = table_of(table);
-  const int64_t c = p.dimensions()[0];
-  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
-      gamma.element_count() != static_cast<size_t>(T.n) ||
-      e2b.element_count() != static_cast<size_t>(T.n))
-    return ffi::Error::InvalidArgument("fduvlm velocity: shapes p[c,3], table[7,S], gamma[S]");
-  const double* P = p.typed_data();
-  const double* g = gamma.typed_data();
-  const double* e2 = e2b.typed_data();
-  double* o = out->typed_data();
-#pragma omp parallel for schedule(static) num_threads(threads_for(c * T.n))
-  for (int64_t i = 0; i < c; ++i) {
+void velocity_rows(const Table T, const double* P, const double* g, const double* e2,
+                   double* o, int64_t i0, int64_t i1) {
+  for (int64_t i = i0; i < i1; ++i) {
     const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
     double vx = 0.0, vy = 0.0, vz = 0.0;
 #pragma omp simd reduction(+ : vx, vy, vz)
@@ -110,10 +116,41 @@ ffi::Error velocity_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
     o[3 * i + 1] = vy;
     o[3 * i + 2] = vz;
   }
+}
+
+ffi::Error velocity_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
+                         ffi::Buffer<ffi::F64> gamma, ffi::Buffer<ffi::F64> e2b,
+                         ffi::ResultBuffer<ffi::F64> out) {
+  const Table T = table_of(table);
+  const int64_t c = p.dimensions()[0];
+  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
+      gamma.element_count() != static_cast<size_t>(T.n) ||
+      e2b.element_count() != static_cast<size_t>(T.n))
+    return ffi::Error::InvalidArgument("fduvlm velocity: shapes p[c,3], table[7,S], gamma[S]");
+  const double* P = p.typed_data();
+  const double* g = gamma.typed_data();
+  const double* e2 = e2b.typed_data();
+  double* o = out->typed_data();
+  for_blocks(pool, c, threads_for(c * T.n),
+             [&](int, int64_t i0, int64_t i1) { velocity_rows(T, P, g, e2, o, i0, i1); });
   return ffi::Error::Success();
 }
 
-ffi::Error normalwash_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+void normalwash_rows(const Table T, const double* P, const double* N, const double* e2,
+                     double* o, int64_t i0, int64_t i1) {
+  for (int64_t i = i0; i < i1; ++i) {
+    const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
+    const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
+    double* w = o + i * T.n;
+#pragma omp simd
+    for (int64_t j = 0; j < T.n; ++j) {
+      FDUVLM_PAIR(j)
+      w[j] = f * (cx * nx + cy * ny + cz * nz);
+    }
+  }
+}
+
+ffi::Error normalwash_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
                            ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
                            ffi::ResultBuffer<ffi::F64> out) {
   const Table T = table_of(table);
@@ -126,17 +163,8 @@ ffi::Error normalwash_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
   const double* N = n.typed_data();
   const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-#pragma omp parallel for schedule(static) num_threads(threads_for(c * T.n))
-  for (int64_t i = 0; i < c; ++i) {
-    const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
-    const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
-    double* w = o + i * T.n;
-#pragma omp simd
-    for (int64_t j = 0; j < T.n; ++j) {
-      FDUVLM_PAIR(j)
-      w[j] = f * (cx * nx + cy * ny + cz * nz);
-    }
-  }
+  for_blocks(pool, c, threads_for(c * T.n),
+             [&](int, int64_t i0, int64_t i1) { normalwash_rows(T, P, N, e2, o, i0, i1); });
   return ffi::Error::Success();
 }
 
@@ -153,7 +181,39 @@ inline bool blocks_inside(const int32_t* bk, int64_t G, int64_t n_seg, int64_t R
   return true;
 }
 
-ffi::Error normalwash_rings_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+void normalwash_rings_rows(const Table T, const double* P, const double* N,
+                           const double* e2, const int32_t* bk, int64_t G, int64_t R,
+                           double* o, int64_t i0, int64_t i1) {
+  std::vector<double> row(static_cast<size_t>(T.n));
+  double* w = row.data();
+  for (int64_t i = i0; i < i1; ++i) {
+    const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
+    const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
+#pragma omp simd
+    for (int64_t j = 0; j < T.n; ++j) {
+      FDUVLM_PAIR(j)
+      w[j] = f * (cx * nx + cy * ny + cz * nz);
+    }
+    double* r = o + i * R;
+    for (int64_t g = 0; g < G; ++g) {  // ring = span(k,j) - span(k+1,j) + chord(k,j+1) - chord(k,j)
+      const int64_t first = bk[5 * g], nr = bk[5 * g + 1], ns = bk[5 * g + 2],
+                    o0 = bk[5 * g + 3], stride = bk[5 * g + 4];
+      const double* sp = w + first;
+      const double* ch = w + first + (nr + 1) * ns;
+      for (int64_t k = 0; k < nr; ++k) {
+        const double* s0 = sp + k * ns;
+        const double* s1 = s0 + ns;
+        const double* c0 = ch + k * (ns + 1);
+        double* rk = r + o0 + k * stride;
+#pragma omp simd
+        for (int64_t j = 0; j < ns; ++j) rk[j] = ((s0[j] - s1[j]) + c0[j + 1]) - c0[j];
+      }
+    }
+  }
+}
+
+ffi::Error normalwash_rings_impl(ffi::ThreadPool pool,
+                                 ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
                                  ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
                                  ffi::Buffer<ffi::S32> blocks,
                                  ffi::ResultBuffer<ffi::F64> out) {
@@ -176,36 +236,10 @@ ffi::Error normalwash_rings_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> 
   const double* N = n.typed_data();
   const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-#pragma omp parallel num_threads(threads_for(c * T.n))
-  {
-    std::vector<double> row(static_cast<size_t>(T.n));
-    double* w = row.data();
-#pragma omp for schedule(static)
-    for (int64_t i = 0; i < c; ++i) {
-      const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
-      const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
-#pragma omp simd
-      for (int64_t j = 0; j < T.n; ++j) {
-        FDUVLM_PAIR(j)
-        w[j] = f * (cx * nx + cy * ny + cz * nz);
-      }
-      double* r = o + i * R;
-      for (int64_t g = 0; g < G; ++g) {  // ring = span(k,j) - span(k+1,j) + chord(k,j+1) - chord(k,j)
-        const int64_t first = bk[5 * g], nr = bk[5 * g + 1], ns = bk[5 * g + 2],
-                      o0 = bk[5 * g + 3], stride = bk[5 * g + 4];
-        const double* sp = w + first;
-        const double* ch = w + first + (nr + 1) * ns;
-        for (int64_t k = 0; k < nr; ++k) {
-          const double* s0 = sp + k * ns;
-          const double* s1 = s0 + ns;
-          const double* c0 = ch + k * (ns + 1);
-          double* rk = r + o0 + k * stride;
-#pragma omp simd
-          for (int64_t j = 0; j < ns; ++j) rk[j] = ((s0[j] - s1[j]) + c0[j + 1]) - c0[j];
-        }
-      }
-    }
-  }
+  for_blocks(pool, c, threads_for(c * T.n),
+             [&](int, int64_t i0, int64_t i1) {
+               normalwash_rings_rows(T, P, N, e2, bk, G, R, o, i0, i1);
+             });
   return ffi::Error::Success();
 }
 
@@ -263,18 +297,10 @@ struct MTable {
   double *ax, *ay, *az, *rx, *ry, *rz, *l2;
 };
 
-ffi::Error velocity_jvp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
-                             ffi::Buffer<ffi::F64> gamma, ffi::Buffer<ffi::F64> e2b,
-                             ffi::Buffer<ffi::F64> dpb, ffi::Buffer<ffi::F64> dtable,
-                             ffi::Buffer<ffi::F64> dgamma, ffi::Buffer<ffi::F64> de2b,
-                             ffi::ResultBuffer<ffi::F64> out) {
-  const Table T = table_of(table), dT = table_of(dtable);
-  const int64_t c = p.dimensions()[0];
-  const double *P = p.typed_data(), *dP = dpb.typed_data(), *g = gamma.typed_data(),
-               *dg = dgamma.typed_data(), *e2 = e2b.typed_data(), *de2 = de2b.typed_data();
-  double* o = out->typed_data();
-#pragma omp parallel for schedule(static) num_threads(threads_for(c * T.n))
-  for (int64_t i = 0; i < c; ++i) {
+void velocity_jvp_rows(const Table T, const Table dT, const double* P, const double* dP,
+                       const double* g, const double* dg, const double* e2,
+                       const double* de2, double* o, int64_t i0, int64_t i1) {
+  for (int64_t i = i0; i < i1; ++i) {
     const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
     const double dpx = dP[3 * i], dpy = dP[3 * i + 1], dpz = dP[3 * i + 2];
     double vx = 0.0, vy = 0.0, vz = 0.0;
@@ -292,6 +318,23 @@ ffi::Error velocity_jvp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> tabl
     o[3 * i + 1] = vy;
     o[3 * i + 2] = vz;
   }
+}
+
+ffi::Error velocity_jvp_impl(ffi::ThreadPool pool,
+                             ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
+                             ffi::Buffer<ffi::F64> gamma, ffi::Buffer<ffi::F64> e2b,
+                             ffi::Buffer<ffi::F64> dpb, ffi::Buffer<ffi::F64> dtable,
+                             ffi::Buffer<ffi::F64> dgamma, ffi::Buffer<ffi::F64> de2b,
+                             ffi::ResultBuffer<ffi::F64> out) {
+  const Table T = table_of(table), dT = table_of(dtable);
+  const int64_t c = p.dimensions()[0];
+  const double *P = p.typed_data(), *dP = dpb.typed_data(), *g = gamma.typed_data(),
+               *dg = dgamma.typed_data(), *e2 = e2b.typed_data(), *de2 = de2b.typed_data();
+  double* o = out->typed_data();
+  for_blocks(pool, c, threads_for(c * T.n),
+             [&](int, int64_t i0, int64_t i1) {
+               velocity_jvp_rows(T, dT, P, dP, g, dg, e2, de2, o, i0, i1);
+             });
   return ffi::Error::Success();
 }
 
@@ -322,7 +365,32 @@ inline void reduce_acc(const std::vector<double>& acc, int nt, int64_t s, double
   }
 }
 
-ffi::Error velocity_vjp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
+void velocity_vjp_rows(const Table T, const double* P, const double* g, const double* e2,
+                       const double* V, const Acc A, double* pb, int64_t i0, int64_t i1) {
+  const MTable bT = A.bT;
+  double *gb = A.gb, *be2 = A.be2;
+  for (int64_t i = i0; i < i1; ++i) {
+    const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
+    const double vbx = V[3 * i], vby = V[3 * i + 1], vbz = V[3 * i + 2];
+    double qx = 0.0, qy = 0.0, qz = 0.0;
+#pragma omp simd reduction(+ : qx, qy, qz)
+    for (int64_t j = 0; j < T.n; ++j) {
+      FDUVLM_PAIR(j)
+      FDUVLM_COEFFS(j)
+      const double cv = cx * vbx + cy * vby + cz * vbz;
+      gb[j] += f * cv;
+      const double fb = g[j] * cv, gf = g[j] * f;
+      const double cbx = gf * vbx, cby = gf * vby, cbz = gf * vbz;
+      FDUVLM_BACK(j)
+    }
+    pb[3 * i] = qx;
+    pb[3 * i + 1] = qy;
+    pb[3 * i + 2] = qz;
+  }
+}
+
+ffi::Error velocity_vjp_impl(ffi::ThreadPool pool,
+                             ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
                              ffi::Buffer<ffi::F64> gamma, ffi::Buffer<ffi::F64> e2b,
                              ffi::Buffer<ffi::F64> vbar, ffi::ResultBuffer<ffi::F64> pbar,
                              ffi::ResultBuffer<ffi::F64> tbar, ffi::ResultBuffer<ffi::F64> gbar,
@@ -334,47 +402,19 @@ ffi::Error velocity_vjp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> tabl
   double* pb = pbar->typed_data();
   const int nt = threads_for(c * T.n);
   std::vector<double> acc(static_cast<size_t>(nt) * 9 * T.n, 0.0);
-#pragma omp parallel num_threads(nt)
-  {
-    const Acc A = acc_of(acc.data() + static_cast<size_t>(thread_id()) * 9 * T.n, T.n);
-    const MTable bT = A.bT;
-    double *gb = A.gb, *be2 = A.be2;
-#pragma omp for schedule(static)
-    for (int64_t i = 0; i < c; ++i) {
-      const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
-      const double vbx = V[3 * i], vby = V[3 * i + 1], vbz = V[3 * i + 2];
-      double qx = 0.0, qy = 0.0, qz = 0.0;
-#pragma omp simd reduction(+ : qx, qy, qz)
-      for (int64_t j = 0; j < T.n; ++j) {
-        FDUVLM_PAIR(j)
-        FDUVLM_COEFFS(j)
-        const double cv = cx * vbx + cy * vby + cz * vbz;
-        gb[j] += f * cv;
-        const double fb = g[j] * cv, gf = g[j] * f;
-        const double cbx = gf * vbx, cby = gf * vby, cbz = gf * vbz;
-        FDUVLM_BACK(j)
-      }
-      pb[3 * i] = qx;
-      pb[3 * i + 1] = qy;
-      pb[3 * i + 2] = qz;
-    }
-  }
+  for_blocks(pool, c, nt,
+             [&](int k, int64_t i0, int64_t i1) {
+               const Acc A = acc_of(acc.data() + static_cast<size_t>(k) * 9 * T.n, T.n);
+               velocity_vjp_rows(T, P, g, e2, V, A, pb, i0, i1);
+             });
   reduce_acc(acc, nt, T.n, tbar->typed_data(), gbar->typed_data(), e2bar->typed_data());
   return ffi::Error::Success();
 }
 
-ffi::Error normalwash_jvp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
-                               ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
-                               ffi::Buffer<ffi::F64> dpb, ffi::Buffer<ffi::F64> dnb,
-                               ffi::Buffer<ffi::F64> dtable, ffi::Buffer<ffi::F64> de2b,
-                               ffi::ResultBuffer<ffi::F64> out) {
-  const Table T = table_of(table), dT = table_of(dtable);
-  const int64_t c = p.dimensions()[0];
-  const double *P = p.typed_data(), *N = n.typed_data(), *dP = dpb.typed_data(),
-               *dN = dnb.typed_data(), *e2 = e2b.typed_data(), *de2 = de2b.typed_data();
-  double* o = out->typed_data();
-#pragma omp parallel for schedule(static) num_threads(threads_for(c * T.n))
-  for (int64_t i = 0; i < c; ++i) {
+void normalwash_jvp_rows(const Table T, const Table dT, const double* P, const double* N,
+                         const double* dP, const double* dN, const double* e2,
+                         const double* de2, double* o, int64_t i0, int64_t i1) {
+  for (int64_t i = i0; i < i1; ++i) {
     const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
     const double dpx = dP[3 * i], dpy = dP[3 * i + 1], dpz = dP[3 * i + 2];
     const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
@@ -389,6 +429,23 @@ ffi::Error normalwash_jvp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
              f * (cx * dnx + cy * dny + cz * dnz);
     }
   }
+}
+
+ffi::Error normalwash_jvp_impl(ffi::ThreadPool pool,
+                               ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+                               ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
+                               ffi::Buffer<ffi::F64> dpb, ffi::Buffer<ffi::F64> dnb,
+                               ffi::Buffer<ffi::F64> dtable, ffi::Buffer<ffi::F64> de2b,
+                               ffi::ResultBuffer<ffi::F64> out) {
+  const Table T = table_of(table), dT = table_of(dtable);
+  const int64_t c = p.dimensions()[0];
+  const double *P = p.typed_data(), *N = n.typed_data(), *dP = dpb.typed_data(),
+               *dN = dnb.typed_data(), *e2 = e2b.typed_data(), *de2 = de2b.typed_data();
+  double* o = out->typed_data();
+  for_blocks(pool, c, threads_for(c * T.n),
+             [&](int, int64_t i0, int64_t i1) {
+               normalwash_jvp_rows(T, dT, P, N, dP, dN, e2, de2, o, i0, i1);
+             });
   return ffi::Error::Success();
 }
 
@@ -424,31 +481,31 @@ inline void normalwash_vjp_point(const Table& T, const double* e2, const double*
 // row (w: a per-thread scratch row of S it may fill), the rest is normalwash_vjp_point and the
 // threads' segment cotangents summed into tbar and e2bar.
 template <class Row>
-void normalwash_transpose(const Table& T, const double* e2, const double* P, const double* N,
+void normalwash_transpose(ffi::ThreadPool& pool, const Table& T, const double* e2,
+                          const double* P, const double* N,
                           int64_t c, Row row, double* pb, double* nb, double* tbar,
                           double* e2bar) {
   const int nt = threads_for(c * T.n);
   std::vector<double> acc(static_cast<size_t>(nt) * 9 * T.n, 0.0);
-#pragma omp parallel num_threads(nt)
-  {
-    const Acc A = acc_of(acc.data() + static_cast<size_t>(thread_id()) * 9 * T.n, T.n);
+  for_blocks(pool, c, nt, [&](int k, int64_t i0, int64_t i1) {
+    const Acc A = acc_of(acc.data() + static_cast<size_t>(k) * 9 * T.n, T.n);
     std::vector<double> scratch(static_cast<size_t>(T.n));
-#pragma omp for schedule(static)
-    for (int64_t i = 0; i < c; ++i)
+    for (int64_t i = i0; i < i1; ++i)
       normalwash_vjp_point(T, e2, P + 3 * i, N + 3 * i, row(i, scratch.data()), A.bT, A.be2,
                            pb + 3 * i, nb + 3 * i);
-  }
+  });
   reduce_acc(acc, nt, T.n, tbar, nullptr, e2bar);
 }
 
-ffi::Error normalwash_vjp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+ffi::Error normalwash_vjp_impl(ffi::ThreadPool pool,
+                               ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
                                ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
                                ffi::Buffer<ffi::F64> wbar, ffi::ResultBuffer<ffi::F64> pbar,
                                ffi::ResultBuffer<ffi::F64> nbar, ffi::ResultBuffer<ffi::F64> tbar,
                                ffi::ResultBuffer<ffi::F64> e2bar) {
   const Table T = table_of(table);
   const double* W = wbar.typed_data();
-  normalwash_transpose(T, e2b.typed_data(), p.typed_data(), n.typed_data(), p.dimensions()[0],
+  normalwash_transpose(pool, T, e2b.typed_data(), p.typed_data(), n.typed_data(), p.dimensions()[0],
                        [&](int64_t i, double*) { return W + i * T.n; }, pbar->typed_data(),
                        nbar->typed_data(), tbar->typed_data(), e2bar->typed_data());
   return ffi::Error::Success();
@@ -482,7 +539,8 @@ inline void spread_rings(const int32_t* bk, int64_t G, const double* r, double* 
 // The transpose of normalwash_rings (theory eq. 3.8b): each point's ring cotangents rbar[i, R]
 // are spread onto its segments in a per-thread row, then the normal wash's transpose as above;
 // the per-segment cotangent [c, S] never goes to memory.
-ffi::Error normalwash_rings_vjp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+ffi::Error normalwash_rings_vjp_impl(ffi::ThreadPool pool,
+                                     ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
                                      ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
                                      ffi::Buffer<ffi::S32> blocks, ffi::Buffer<ffi::F64> rbar,
                                      ffi::ResultBuffer<ffi::F64> pbar,
@@ -506,7 +564,7 @@ ffi::Error normalwash_rings_vjp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F
     return ffi::Error::InvalidArgument("fduvlm normalwash_rings_vjp: a block outside the "
                                        "segments or the rings");
   const double* Rb = rbar.typed_data();
-  normalwash_transpose(T, e2b.typed_data(), p.typed_data(), n.typed_data(), c,
+  normalwash_transpose(pool, T, e2b.typed_data(), p.typed_data(), n.typed_data(), c,
                        [&](int64_t i, double* w) {
                          spread_rings(bk, G, Rb + i * R, w, T.n);
                          return static_cast<const double*>(w);
@@ -520,6 +578,7 @@ ffi::Error normalwash_rings_vjp_impl(ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_velocity, velocity_impl,
                               ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
                                   .Arg<ffi::Buffer<ffi::F64>>()
                                   .Arg<ffi::Buffer<ffi::F64>>()
                                   .Arg<ffi::Buffer<ffi::F64>>()
@@ -528,6 +587,7 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_velocity, velocity_impl,
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash, normalwash_impl,
                               ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
                                   .Arg<ffi::Buffer<ffi::F64>>()
                                   .Arg<ffi::Buffer<ffi::F64>>()
                                   .Arg<ffi::Buffer<ffi::F64>>()
@@ -538,12 +598,14 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash, normalwash_impl,
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings, normalwash_rings_impl,
                               ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Arg<ffi::Buffer<ffi::S32>>()
                                   .Ret<B>());
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings_vjp, normalwash_rings_vjp_impl,
                               ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Arg<ffi::Buffer<ffi::S32>>()
                                   .Arg<B>()
@@ -551,32 +613,30 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings_vjp, normalwash_rings_vjp_
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_velocity_jvp, velocity_jvp_impl,
                               ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Ret<B>());
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_velocity_vjp, velocity_vjp_impl,
                               ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Ret<B>().Ret<B>().Ret<B>().Ret<B>());
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_jvp, normalwash_jvp_impl,
                               ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Ret<B>());
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_vjp, normalwash_vjp_impl,
                               ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Ret<B>().Ret<B>().Ret<B>().Ret<B>());
 
 // threads over a chunk's points for every kernel of this library (at least 1)
 extern "C" void fduvlm_set_threads(int n) { g_threads = n > 1 ? n : 1; }
-extern "C" int fduvlm_openmp() {
-#ifdef _OPENMP
-  return 1;
-#else
-  return 0;
-#endif
-}
+

@@ -354,3 +354,54 @@ def test_nodes_at_rest_is_the_geometrys_own_nodes_in_one_program():
     for k in range(t.size):
         np.testing.assert_allclose(P[k], np.asarray(m.apply(jnp.asarray(X0), t[k], 4.0)),
                                    rtol=0, atol=1e-14)
+
+
+def test_materialize_is_the_identity_and_a_fusion_boundary():
+    """theory 3.9: ``materialize(x)`` is ``x`` bit for bit, its derivatives are the
+    identity's (forward, reverse, under vmap), a leading NaN gives all NaN (the loop ran), and
+    in the compiled segment gathers of a rotating lattice no sine or cosine is left (XLA had
+    fused the kinematics into every gathered endpoint)."""
+    import re
+
+    from fduvlm.core.lattice import materialize
+
+    x = jnp.asarray(np.random.default_rng(3).normal(size=(4, 5, 3)))
+    y = jax.jit(materialize)(x)
+    assert np.array_equal(np.asarray(y), np.asarray(x))
+    t = jnp.ones_like(x)
+    assert np.array_equal(np.asarray(jax.jvp(materialize, (x,), (t,))[1]), np.asarray(t))
+    g = jax.grad(lambda v: jnp.sum(jnp.sin(materialize(v))))(x)
+    np.testing.assert_array_equal(np.asarray(g), np.cos(np.asarray(x)))
+    vm = jax.vmap(materialize)(x)
+    assert np.array_equal(np.asarray(vm), np.asarray(x))
+    bad = np.asarray(jax.jit(materialize)(x.at[0, 0, 0].set(jnp.nan)))
+    assert np.isnan(bad).all()
+    assert materialize(jnp.zeros((0, 3))).shape == (0, 3)
+
+    # the compiled solve of a small edgewise rotor: gathers that recompute the kinematics'
+    # sines (the lu_solve's own right-hand-side gather aside) only without materialize
+    from fduvlm.cases import rotor_case
+    from fduvlm.core import geometry, topology
+    from fduvlm.core.uvlm import solve_case
+
+    r = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.2, omega=20.0, advance_ratio=0.2,
+                   flow="edgewise", nc=1, ns=2, harmonics=1, rows=9, dt=2 * math.pi / 540)
+    case = r.replace(flow=f.Flow((4.0, 0.0, -1.0), r.flow.density), inflow="freestream")
+
+    def trig_gathers():
+        jax.clear_caches()
+        hlo = jax.jit(solve_case).lower(case).compile().as_text()
+        n = 0
+        for m in re.finditer(r"\n  %\S+ = \S+ fusion\(.*?calls=(%[\w.\-]+)[^\n]*", hlo):
+            i = hlo.find(m.group(1) + " (")
+            body = hlo[i:hlo.find("\n}\n", i)]
+            n += bool(" gather(" in body and re.search(r" (sine|cosine)\(", body)
+                      and "lu_solve" not in m.group(0))
+        return n
+
+    assert trig_gathers() == 0
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(topology, "materialize", lambda v: v)
+        mp.setattr(geometry, "materialize", lambda v: v)
+        assert trig_gathers() > 0
+    jax.clear_caches()

@@ -246,3 +246,30 @@ def test_native_kernel_switched_off_or_unbuildable_falls_back_to_jax(tmp_path):
     assert list((tmp_path / "lib").iterdir()) == []
     one = _status_in_subprocess({"FDUVLM_NATIVE_THREADS": "1"})
     assert one["threads"] == 1 or not one["native"]
+
+
+@needs_native
+def test_compiled_permutation_equals_jax_and_solves_agree():
+    """eq. 7.5b: the compiled permutation of LAPACK's pivots equals
+    ``lax.linalg.lu_pivots_to_permutation`` (one matrix, a vmapped batch, more rows than
+    pivots), and ``solve.lu_solve`` with it equals a dense solve in both orientations."""
+    from jax.scipy.linalg import lu_factor
+
+    from fduvlm.core.solve import lu_perm, lu_solve
+
+    rng = np.random.default_rng(11)
+    A = jnp.asarray(rng.normal(size=(5, 40, 40)))
+    piv = jax.vmap(lu_factor)(A)[1]
+    ref = jax.lax.linalg.lu_pivots_to_permutation(piv, 40)
+    got = jax.jit(jax.vmap(lambda p: native.permutation(p, 40)))(piv)
+    assert np.array_equal(np.asarray(got), np.asarray(ref))
+    assert np.array_equal(np.asarray(native.permutation(piv[:, :30], 40)),
+                          np.asarray(jax.lax.linalg.lu_pivots_to_permutation(piv[:, :30], 40)))
+    b = jnp.asarray(rng.normal(size=(40, 3)))
+    f = jax.jit(lu_perm)(A[0])
+    np.testing.assert_allclose(lu_solve(f, b), np.linalg.solve(A[0], b), rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(lu_solve(f, b[:, 0], trans=1), np.linalg.solve(A[0].T, b[:, 0]),
+                               rtol=1e-11, atol=1e-12)
+    with native.disabled():  # the JAX permutation where the library is off: the same factors
+        g = jax.jit(lu_perm)(A[0])
+    assert np.array_equal(np.asarray(g[1]), np.asarray(f[1]))

@@ -19,9 +19,39 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from jax.scipy.linalg import lu_factor, lu_solve
+from jax.lax import linalg as lax_linalg
+from jax.scipy.linalg import lu_factor
 
+from . import native
 from .parallel import map_instances, shard_count
+
+
+def lu_perm(A):
+    """LU factors of ``A[..., P, P]`` and the row permutation they apply (eq. 7.5b): the
+    permutation is computed once here, by the compiled kernel where it runs (jax's own takes
+    a P-step loop of small XLA operations, and ``lu_solve`` ran it again at every solve)."""
+    lu, piv = lu_factor(A)
+    m = A.shape[-1]
+    if native.enabled():
+        return lu, native.permutation(piv, m)
+    return lu, lax_linalg.lu_pivots_to_permutation(piv, m)
+
+
+def lu_solve(factors, b, trans=0):
+    """``A^-1 b`` (``trans=1``: ``A^-T b``) for ``b[P]`` or ``b[P, k]`` from :func:`lu_perm`'s
+    ``(lu, perm)``: with ``A[perm] = L U``, ``x = U^-1 L^-1 b[perm]``, and
+    ``x[perm] = L^-T U^-T b`` for the transpose (jax's ``lu_solve`` after its permutation)."""
+    lu, perm = factors
+    x = b.reshape(b.shape[0], -1)
+    tri = lax_linalg.triangular_solve
+    if trans == 0:
+        x = tri(lu, x[perm], left_side=True, lower=True, unit_diagonal=True)
+        x = tri(lu, x, left_side=True, lower=False)
+    else:
+        x = tri(lu, x, left_side=True, lower=False, transpose_a=True)
+        x = tri(lu, x, left_side=True, lower=True, unit_diagonal=True, transpose_a=True)
+        x = jnp.zeros_like(x).at[perm].set(x)
+    return x.reshape(b.shape)
 
 
 def _shared(A, C):
@@ -46,11 +76,11 @@ def _lu_once_if_same(A):
     same = jnp.max(jnp.abs(A - A[:1])) <= SAME_AIC_TOL * jnp.max(jnp.abs(A[0]))
 
     def once(A):
-        lu, piv = lu_factor(A[0])
+        lu, perm = lu_perm(A[0])
         M = A.shape[0]
-        return jnp.broadcast_to(lu, A.shape), jnp.broadcast_to(piv, (M,) + piv.shape)
+        return jnp.broadcast_to(lu, A.shape), jnp.broadcast_to(perm, (M,) + perm.shape)
 
-    return jax.lax.cond(same, once, jax.vmap(lu_factor), A)
+    return jax.lax.cond(same, once, jax.vmap(lu_perm), A)
 
 
 def factor(A, C, te, devices=1, same=False):
@@ -69,15 +99,15 @@ def factor(A, C, te, devices=1, same=False):
     nte = te.shape[0]
     E_T = jnp.zeros((P, nte), dtype=A.dtype).at[te, jnp.arange(nte)].set(1.0)
     if _shared(A, C):  # eq. 7.5a: one LU, X = A^-T E^T shared by the instances
-        lu, piv = lu_factor(A[0])
-        X = lu_solve((lu, piv), E_T, trans=1)
+        lu, perm = lu_perm(A[0])
+        X = lu_solve((lu, perm), E_T, trans=1)
         K = jnp.einsum("pt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
     else:
         once = same and M > 1 and shard_count(devices, M) <= 1  # sharded: per device (16.1)
-        lu, piv = _lu_once_if_same(A) if once else _per_instance(lu_factor, A, devices)
-        X = _a_solve(lu, piv, jnp.broadcast_to(E_T, (M, P, nte)), 1, devices)  # E A_i^-1
+        lu, perm = _lu_once_if_same(A) if once else _per_instance(lu_perm, A, devices)
+        X = _a_solve(lu, perm, jnp.broadcast_to(E_T, (M, P, nte)), 1, devices)  # E A_i^-1
         K = jnp.einsum("ipt,ipmu->itmu", X, C).reshape(M * nte, M * nte)
-    return lu, piv, lu_factor(jnp.eye(M * nte, dtype=A.dtype) + K), C, te
+    return lu, perm, lu_perm(jnp.eye(M * nte, dtype=A.dtype) + K), C, te
 
 
 def _per_instance(fn, args, devices):
@@ -91,36 +121,36 @@ def _per_instance(fn, args, devices):
     return jax.vmap(fn)(args)
 
 
-def _a_solve(lu, piv, x, trans=0, devices=1):  # x [M, P, ...]
+def _a_solve(lu, perm, x, trans=0, devices=1):  # x [M, P, ...]
     """``A_i^-1 x_i`` (or ``A_i^-T x_i``) at every instance; with one shared factor
     (``lu[P, P]``, eq. 7.5a) one triangular solve of all instances' columns together."""
     if lu.ndim == 2:
         cols = jnp.moveaxis(x, 0, 1).reshape(x.shape[1], -1)  # [P, M * ...]
-        y = lu_solve((lu, piv), cols, trans=trans).reshape((x.shape[1], x.shape[0])
+        y = lu_solve((lu, perm), cols, trans=trans).reshape((x.shape[1], x.shape[0])
                                                            + x.shape[2:])
         return jnp.moveaxis(y, 1, 0)
-    return _per_instance(lambda a: lu_solve((a[0], a[1]), a[2], trans=trans), (lu, piv, x),
+    return _per_instance(lambda a: lu_solve((a[0], a[1]), a[2], trans=trans), (lu, perm, x),
                          devices)
 
 
 def solve_factored(factors, rhs, devices=1):
     """``G = L^-1 rhs`` (eq. 7.6) for ``rhs[M, P]`` from :func:`factor`."""
-    lu, piv, S_lu, C, te = factors
+    lu, perm, S_lu, C, te = factors
     M = rhs.shape[0]
-    y = _a_solve(lu, piv, rhs, 0, devices)
+    y = _a_solve(lu, perm, rhs, 0, devices)
     g = lu_solve(S_lu, y[:, te].reshape(-1)).reshape(M, te.shape[0])
-    return y - _a_solve(lu, piv, jnp.einsum("ipmt,mt->ip", C, g), 0, devices)
+    return y - _a_solve(lu, perm, jnp.einsum("ipmt,mt->ip", C, g), 0, devices)
 
 
 def solve_factored_transpose(factors, rhs, devices=1):
     """``L^-T rhs`` (the adjoint solve, eq. 7.7) for ``rhs[M, P]``."""
-    lu, piv, S_lu, C, te = factors
+    lu, perm, S_lu, C, te = factors
     M = rhs.shape[0]
-    z = _a_solve(lu, piv, rhs, 1, devices)
+    z = _a_solve(lu, perm, rhs, 1, devices)
     u = jnp.einsum("ipmt,ip->mt", C, z).reshape(-1)
     v = lu_solve(S_lu, u, trans=1).reshape(M, te.shape[0])
     ev = jnp.zeros_like(rhs).at[:, te].set(v)
-    return z - _a_solve(lu, piv, ev, 1, devices)
+    return z - _a_solve(lu, perm, ev, 1, devices)
 
 
 def harmonic_solve(A, C, te, b, devices=1, same=False):

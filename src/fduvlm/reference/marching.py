@@ -27,7 +27,6 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.scipy.linalg import lu_factor, lu_solve
 
 from .._compile import compiled
 from ..core import harmonic
@@ -36,6 +35,7 @@ from ..core.case import Flow
 from ..core.influence import lattice_velocity, normalwash, segment_velocity, wake_core_sq
 from ..core.kinematics import positions_and_velocities, same_rigid_motion
 from ..core.loads import coefficients, forces_and_moments
+from ..core.solve import lu_perm, lu_solve
 from ..core.topology import case_topology, join_grids, segments, wake_grids
 from ..core.wake import trailing_edge
 from ..errors import FduvlmInputError, check_choice, check_int, check_ramp_periods
@@ -133,7 +133,7 @@ def _rigid_lu(c):
     geo = bound_state(c, 0.0)
     ab, bb = segments(geo["nodes"], top.bound)
     A = normalwash(c, geo["colloc"], geo["normal"], ab, bb, top.bound.rings_from_segments)
-    return lu_factor(A)
+    return lu_perm(A)
 
 
 @partial(jax.jit, static_argnames=("spp", "free"))

@@ -49,7 +49,7 @@ FLAGS = ("-std=c++17", "-O3", "-march=native", "-fno-math-errno", "-ffp-contract
          "-fopenmp-simd", "-shared", "-fPIC", "-w")
 TARGETS = ("fduvlm_velocity", "fduvlm_normalwash", "fduvlm_velocity_jvp",
            "fduvlm_velocity_vjp", "fduvlm_normalwash_jvp", "fduvlm_normalwash_vjp",
-           "fduvlm_normalwash_rings", "fduvlm_normalwash_rings_vjp")
+           "fduvlm_normalwash_rings", "fduvlm_normalwash_rings_vjp", "fduvlm_permutation")
 OFF = ("0", "off", "false", "no", "none")
 
 _state = {"tried": False, "lib": None, "why": "not loaded yet", "path": None, "forced": None}
@@ -194,6 +194,19 @@ def disabled():
     finally:
         _state["forced"] = before
         jax.clear_caches()
+
+
+def permutation(pivots, m):
+    """The permutation ``[..., m]`` (int32) of LAPACK's 0-based row interchanges
+    ``pivots[..., k]`` (an LU factorisation's), compiled (theory eq. 7.5b): what
+    ``jax.lax.linalg.lu_pivots_to_permutation`` gives, without its k-step loop of small XLA
+    operations (1.3 ms of a small rotor's solve for the 144 pivots of its Schur complement).
+    Integer-valued: no derivative."""
+    if _load() is None:
+        raise RuntimeError(f"the native kernel is not available: {_state['why']}")
+    pivots = jnp.asarray(pivots, jnp.int32)
+    out = jax.ShapeDtypeStruct(pivots.shape[:-1] + (m,), jnp.int32)
+    return jax.ffi.ffi_call("fduvlm_permutation", out, vmap_method="broadcast_all")(pivots)
 
 
 # --- the chunk kernels ---------------------------------------------------------------------

@@ -574,6 +574,38 @@ ffi::Error normalwash_rings_vjp_impl(ffi::ThreadPool pool,
   return ffi::Error::Success();
 }
 
+// LAPACK's row interchanges piv[..., k] (0-based: row i was swapped with row piv[i]) as the
+// permutation perm[..., m] they apply, per batch member: what jax's lu_pivots_to_permutation
+// computes with a k-step loop of small XLA operations (theory eq. 7.5b).
+ffi::Error permutation_impl(ffi::Buffer<ffi::S32> piv, ffi::ResultBuffer<ffi::S32> perm) {
+  const auto pd = piv.dimensions();
+  const auto od = perm->dimensions();
+  if (pd.size() < 1 || od.size() != pd.size())
+    return ffi::Error::InvalidArgument("fduvlm permutation: shapes piv[..., k], perm[..., m]");
+  const int64_t k = pd.back(), m = od.back();
+  int64_t batch = 1;
+  for (size_t d = 0; d + 1 < pd.size(); ++d) {
+    if (pd[d] != od[d])
+      return ffi::Error::InvalidArgument("fduvlm permutation: batch shapes differ");
+    batch *= pd[d];
+  }
+  if (k > m) return ffi::Error::InvalidArgument("fduvlm permutation: more pivots than rows");
+  const int32_t* P = piv.typed_data();
+  int32_t* o = perm->typed_data();
+  for (int64_t b = 0; b < batch; ++b) {
+    int32_t* q = o + b * m;
+    const int32_t* p = P + b * k;
+    for (int64_t i = 0; i < m; ++i) q[i] = static_cast<int32_t>(i);
+    for (int64_t i = 0; i < k; ++i) {
+      const int32_t j = p[i];
+      if (j < 0 || j >= m)
+        return ffi::Error::InvalidArgument("fduvlm permutation: a pivot outside the rows");
+      std::swap(q[i], q[j]);
+    }
+  }
+  return ffi::Error::Success();
+}
+
 }  // namespace
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_velocity, velocity_impl,
@@ -636,6 +668,11 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_vjp, normalwash_vjp_impl,
                                   .Ctx<ffi::ThreadPool>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Ret<B>().Ret<B>().Ret<B>().Ret<B>());
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_permutation, permutation_impl,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
+                                  .Ret<ffi::Buffer<ffi::S32>>());
 
 // threads over a chunk's points for every kernel of this library (at least 1)
 extern "C" void fduvlm_set_threads(int n) { g_threads = n > 1 ? n : 1; }

@@ -187,43 +187,6 @@ def test_native_ring_assembly_in_the_call_equals_the_jax_rings(lattice, q):
 
 
 @needs_native
-@pytest.mark.parametrize("q", [7, 80])  # one thread; blocks across members
-def test_native_kernels_take_a_batch_in_one_call(q):
-    """theory 3.8: under vmap the three forward kernels are one call over the batch
-    (``broadcast_all``); every member equals its own call, bit for bit, for one and two
-    leading batch dimensions, with different segments per member (the instances of a solve)
-    and an unbatched end smoothing broadcast."""
-    from fduvlm.core.topology import topology
-
-    grid = topology(((2, 4), (3, 5)), 3).wake
-    rng = np.random.default_rng(5)
-    S = grid.seg_a.size
-    ab = [_segments(rng, S) for _ in range(6)]
-    tab = jnp.stack([bs.segment_table(a, b, 1e-4) for a, b in ab]).reshape(2, 3, 7, S)
-    p = jnp.asarray(rng.normal(size=(2, 3, q, 3)))
-    n = jnp.asarray(rng.normal(size=(2, 3, q, 3)))
-    g = jnp.asarray(rng.normal(size=(2, 3, S)))
-    e2 = jnp.full((S,), bs.END_SMOOTHING**2 * 1e-4 + bs._TINY)
-    kernels = {
-        "velocity": lambda p_, n_, t_, g_: native.velocity_chunk(p_, t_, g_, e2, bs._velocity_sum),
-        "normalwash": lambda p_, n_, t_, g_: native.normalwash_chunk(p_, n_, t_, e2,
-                                                                     bs._segment_normalwash),
-        "rings": lambda p_, n_, t_, g_: native.normalwash_rings_chunk(p_, n_, t_, e2, grid,
-                                                                      bs._segment_normalwash)}
-    for name, k in kernels.items():
-        one = jax.jit(k)
-        each = np.stack([np.stack([np.asarray(one(p[i, j], n[i, j], tab[i, j], g[i, j]))
-                                   for j in range(3)]) for i in range(2)])
-        both = np.asarray(jax.jit(jax.vmap(jax.vmap(k)))(p, n, tab, g))
-        flat = np.asarray(jax.jit(jax.vmap(k))(*(x.reshape((6,) + x.shape[2:])
-                                               for x in (p, n, tab, g))))
-        assert np.array_equal(both, each), name
-        assert np.array_equal(flat.reshape(each.shape), each), name
-        hlo = jax.jit(jax.vmap(k)).lower(*(x[0] for x in (p, n, tab, g))).compile().as_text()
-        assert hlo.count("custom_call_target=\"fduvlm_") == 1, name
-
-
-@needs_native
 def test_native_solve_equals_the_jax_kernel_and_keeps_its_derivatives():
     """The paper's case solved with the compiled kernel equals the JAX kernel's solve to
     1e-12 (every mean coefficient and the circulation), its gradient (the compiled

@@ -31,7 +31,7 @@ import jax
 import jax.numpy as jnp
 
 from . import native
-from .parallel import map_instances, shard_count
+from .parallel import map_instances
 
 FOUR_PI_INV = 1.0 / (4.0 * math.pi)
 _TINY = 1e-30  # m^2 floor inside the square roots: keeps gradients finite at r = 0
@@ -171,9 +171,6 @@ CHUNK_PAIRS = 2**16
 # a point's sum does not depend on its chunk)
 NATIVE_CHUNK_PAIRS = 2**20
 NATIVE_MAX_CHUNK = 512
-# all instances in one compiled call when their pairs fit (theory 3.8): the calls of one
-# instance of a small case were too short to share between threads
-NATIVE_BATCH_PAIRS = 2**22
 
 
 def chunk_size(n_points: int, n_segments: int, budget: int = DEFAULT_BUDGET,
@@ -233,9 +230,6 @@ def map_points(fn, point_args, inst_args=(), budget: int = DEFAULT_BUDGET,
         out = jax.tree_util.tree_map(
             lambda y: y[None],
             one_instance((tuple(x[0] for x in chunks), tuple(x[0] for x in inst_args))))
-    elif (native and nchunk == 1 and shard_count(devices, M) == 1
-          and M * c * n_segments <= NATIVE_BATCH_PAIRS):
-        out = jax.vmap(one_instance)((chunks, tuple(inst_args)))
     else:
         out = map_instances(one_instance, (chunks, tuple(inst_args)), devices)
     return jax.tree_util.tree_map(

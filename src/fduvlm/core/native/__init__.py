@@ -216,8 +216,7 @@ def permutation(pivots, m):
 # its transpose dK^T(x; ybar). K is a custom_jvp whose rule is K and dK; dK and dK^T are JAX
 # primitives, each the other's transpose, so forward mode runs dK, reverse mode dK^T (one
 # fused pass over the pairs each), and their own derivatives (second order) are the JAX
-# kernel's. Under vmap K is one call over the whole batch (vmap_method="broadcast_all"; the
-# instances of a small solve, theory 3.8); dK and dK^T run once per member (lax.map).
+# kernel's. Under vmap each runs once per member (lax.map).
 
 
 def velocity_chunk(p, table, gamma, e2, reference):
@@ -267,7 +266,7 @@ def normalwash_rings_chunk(p, n, table, e2, topology, reference):
     @jax.custom_jvp
     def k(p, n, table, e2):
         out = jax.ShapeDtypeStruct((p.shape[0], n_rings), jnp.float64)
-        return jax.ffi.ffi_call("fduvlm_normalwash_rings", out, vmap_method="broadcast_all")(
+        return jax.ffi.ffi_call("fduvlm_normalwash_rings", out, vmap_method="sequential")(
             p, n, table, e2, jnp.asarray(blocks))
 
     @k.defjvp
@@ -365,7 +364,7 @@ def _table_arg(kind):
 def _call(kind, *x):
     table = x[_table_arg(kind)]
     out = jax.ShapeDtypeStruct(_out_shape(kind, x[0], table), jnp.float64)
-    return jax.ffi.ffi_call(f"fduvlm_{kind}", out, vmap_method="broadcast_all")(*x)
+    return jax.ffi.ffi_call(f"fduvlm_{kind}", out, vmap_method="sequential")(*x)
 
 
 _KERNELS = {}

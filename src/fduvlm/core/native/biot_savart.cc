@@ -36,22 +36,17 @@ constexpr double kFourPiInv = 0.25 / 3.14159265358979323846;
 // than on one thread (theory 3.8).
 int g_threads = 1;
 constexpr int64_t kParallelPairs = 16384;
-constexpr int kBlocksPerThread = 8;  // the forward kernels' blocks (no accumulators)
 
 inline int threads_for(int64_t pairs) { return pairs >= kParallelPairs ? g_threads : 1; }
 
-// body(k, i0, i1) for the blocks k = 0..nb-1 of rows [c k / nb, c (k+1) / nb) (nb: nt unless
-// given), on nt threads: block k always gets the same rows and its own scratch and
-// accumulators (index k), whichever thread runs it, so the result does not depend on the
-// scheduling. The caller takes blocks too and returns when every block is done; a pool task
-// that starts after that finds none left and touches only the shared counters it holds. More
-// blocks than threads let a pool thread that starts late (busy with another of XLA's
-// operations) still take a share.
+// body(k, i0, i1) for the blocks k = 0..nt-1 of rows [c k / nt, c (k+1) / nt): block k always
+// gets the same rows and its own scratch and accumulators (index k), whichever thread runs it,
+// so the result does not depend on the scheduling. The caller takes blocks too and returns
+// when every block is done; a pool task that starts after that finds none left and touches
+// only the shared counters it holds.
 template <class F>
-void for_blocks(ffi::ThreadPool& pool, int64_t c, int nt, const F& body, int nb = 0) {
-  if (nb < nt) nb = nt;
-  if (nb > c) nb = static_cast<int>(std::max<int64_t>(c, 1));
-  if (nt <= 1 || nb <= 1) {
+void for_blocks(ffi::ThreadPool& pool, int64_t c, int nt, const F& body) {
+  if (nt <= 1 || c < 2) {
     body(0, int64_t{0}, c);
     return;
   }
@@ -60,18 +55,18 @@ void for_blocks(ffi::ThreadPool& pool, int64_t c, int nt, const F& body, int nb 
   };
   auto st = std::make_shared<Counters>();
   const F* fn = &body;
-  auto run = [st, fn, c, nb]() {
-    for (int k = st->next.fetch_add(1); k < nb; k = st->next.fetch_add(1)) {
-      (*fn)(k, c * k / nb, c * (k + 1) / nb);
+  auto run = [st, fn, c, nt]() {
+    for (int k = st->next.fetch_add(1); k < nt; k = st->next.fetch_add(1)) {
+      (*fn)(k, c * k / nt, c * (k + 1) / nt);
       st->done.fetch_add(1, std::memory_order_release);
     }
   };
-  for (int t = 1; t < std::min(nt, nb); ++t) {
+  for (int t = 1; t < nt; ++t) {
     auto task = run;
     pool.Schedule(std::move(task));
   }
   run();
-  while (st->done.load(std::memory_order_acquire) < nb) std::this_thread::yield();
+  while (st->done.load(std::memory_order_acquire) < nt) std::this_thread::yield();
 }
 
 struct Table {
@@ -83,52 +78,6 @@ inline Table table_of(const ffi::Buffer<ffi::F64>& t) {
   const double* d = t.typed_data();
   int64_t s = t.dimensions()[1];
   return {d, d + s, d + 2 * s, d + 3 * s, d + 4 * s, d + 5 * s, d + 6 * s, s};
-}
-
-inline Table table_at(const double* d, int64_t s) {
-  return {d, d + s, d + 2 * s, d + 3 * s, d + 4 * s, d + 5 * s, d + 6 * s, s};
-}
-
-// The forward kernels take a batch of independent members (the instances of a solve under
-// vmap, vmap_method="broadcast_all"): every input and the output carry the same leading
-// dimensions, and the batch's B x c point rows are cut into blocks across the members, so one
-// call keeps the threads busy where one member's call is too small to share (theory 3.8).
-struct Batch {
-  int64_t B = 1, c = 0, S = 0;
-  bool ok = false;
-};
-
-// B, c and S of p[..., c, 3] and table[..., 7, S] with equal leading dimensions.
-inline Batch batch_of(const ffi::Buffer<ffi::F64>& p, const ffi::Buffer<ffi::F64>& t) {
-  Batch r;
-  const auto pd = p.dimensions();
-  const auto td = t.dimensions();
-  const size_t nd = pd.size();
-  if (nd < 2 || td.size() != nd || pd[nd - 1] != 3 || td[nd - 2] != 7) return r;
-  for (size_t d = 0; d + 2 < nd; ++d) {
-    if (pd[d] != td[d]) return r;
-    r.B *= pd[d];
-  }
-  r.c = pd[nd - 2];
-  r.S = td[nd - 1];
-  r.ok = true;
-  return r;
-}
-
-// body(b, i0, i1) over the rows [i0, i1) of member b, for every row of the batch, the B c rows
-// cut into nt blocks (a block that crosses members is split at their boundary).
-template <class F>
-void for_member_rows(ffi::ThreadPool& pool, const Batch& n, int nt, const F& body) {
-  for_blocks(
-      pool, n.B * n.c, nt,
-      [&](int, int64_t r0, int64_t r1) {
-        for (int64_t r = r0; r < r1;) {
-          const int64_t b = r / n.c, i0 = r - b * n.c, i1 = std::min(n.c, i0 + (r1 - r));
-          body(b, i0, i1);
-          r += i1 - i0;
-        }
-      },
-      kBlocksPerThread * nt);
 }
 
 // f and c = r1 x r2 of one pair (fduvlm.core.biot_savart._pair, theory eq. 3.1b): two square
@@ -169,22 +118,21 @@ void velocity_rows(const Table T, const double* P, const double* g, const double
   }
 }
 
-ffi::Error velocity_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p,
-                         ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> gamma,
-                         ffi::Buffer<ffi::F64> e2b, ffi::ResultBuffer<ffi::F64> out) {
-  const Batch n = batch_of(p, table);
-  if (!n.ok || gamma.element_count() != static_cast<size_t>(n.B * n.S) ||
-      e2b.element_count() != static_cast<size_t>(n.B * n.S) ||
-      out->element_count() != static_cast<size_t>(n.B * n.c * 3))
-    return ffi::Error::InvalidArgument(
-        "fduvlm velocity: shapes p[..., c, 3], table[..., 7, S], gamma[..., S], e2[..., S]");
-  const double *P = p.typed_data(), *D = table.typed_data(), *g = gamma.typed_data(),
-               *e2 = e2b.typed_data();
+ffi::Error velocity_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
+                         ffi::Buffer<ffi::F64> gamma, ffi::Buffer<ffi::F64> e2b,
+                         ffi::ResultBuffer<ffi::F64> out) {
+  const Table T = table_of(table);
+  const int64_t c = p.dimensions()[0];
+  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
+      gamma.element_count() != static_cast<size_t>(T.n) ||
+      e2b.element_count() != static_cast<size_t>(T.n))
+    return ffi::Error::InvalidArgument("fduvlm velocity: shapes p[c,3], table[7,S], gamma[S]");
+  const double* P = p.typed_data();
+  const double* g = gamma.typed_data();
+  const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  for_member_rows(pool, n, threads_for(n.B * n.c * n.S), [&](int64_t b, int64_t i0, int64_t i1) {
-    velocity_rows(table_at(D + b * 7 * n.S, n.S), P + b * n.c * 3, g + b * n.S, e2 + b * n.S,
-                  o + b * n.c * 3, i0, i1);
-  });
+  for_blocks(pool, c, threads_for(c * T.n),
+             [&](int, int64_t i0, int64_t i1) { velocity_rows(T, P, g, e2, o, i0, i1); });
   return ffi::Error::Success();
 }
 
@@ -202,22 +150,21 @@ void normalwash_rows(const Table T, const double* P, const double* N, const doub
   }
 }
 
-ffi::Error normalwash_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p,
-                           ffi::Buffer<ffi::F64> n, ffi::Buffer<ffi::F64> table,
-                           ffi::Buffer<ffi::F64> e2b, ffi::ResultBuffer<ffi::F64> out) {
-  const Batch m = batch_of(p, table);
-  if (!m.ok || n.element_count() != p.element_count() ||
-      e2b.element_count() != static_cast<size_t>(m.B * m.S) ||
-      out->element_count() != static_cast<size_t>(m.B * m.c * m.S))
-    return ffi::Error::InvalidArgument(
-        "fduvlm normalwash: shapes p[..., c, 3], n[..., c, 3], table[..., 7, S], e2[..., S]");
-  const double *P = p.typed_data(), *N = n.typed_data(), *D = table.typed_data(),
-               *e2 = e2b.typed_data();
+ffi::Error normalwash_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+                           ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
+                           ffi::ResultBuffer<ffi::F64> out) {
+  const Table T = table_of(table);
+  const int64_t c = p.dimensions()[0];
+  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
+      n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(T.n))
+    return ffi::Error::InvalidArgument("fduvlm normalwash: shapes p[c,3], n[c,3], table[7,S]");
+  const double* P = p.typed_data();
+  const double* N = n.typed_data();
+  const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  for_member_rows(pool, m, threads_for(m.B * m.c * m.S), [&](int64_t b, int64_t i0, int64_t i1) {
-    normalwash_rows(table_at(D + b * 7 * m.S, m.S), P + b * m.c * 3, N + b * m.c * 3,
-                    e2 + b * m.S, o + b * m.c * m.S, i0, i1);
-  });
+  for_blocks(pool, c, threads_for(c * T.n),
+             [&](int, int64_t i0, int64_t i1) { normalwash_rows(T, P, N, e2, o, i0, i1); });
   return ffi::Error::Success();
 }
 
@@ -265,33 +212,34 @@ void normalwash_rings_rows(const Table T, const double* P, const double* N,
   }
 }
 
-ffi::Error normalwash_rings_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p,
-                                 ffi::Buffer<ffi::F64> n, ffi::Buffer<ffi::F64> table,
-                                 ffi::Buffer<ffi::F64> e2b, ffi::Buffer<ffi::S32> blocks,
+ffi::Error normalwash_rings_impl(ffi::ThreadPool pool,
+                                 ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+                                 ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
+                                 ffi::Buffer<ffi::S32> blocks,
                                  ffi::ResultBuffer<ffi::F64> out) {
-  const Batch m = batch_of(p, table);
+  const Table T = table_of(table);
+  const int64_t c = p.dimensions()[0];
   const auto od = out->dimensions();
-  const auto bd = blocks.dimensions();
-  const int64_t R = od.size() >= 2 ? od[od.size() - 1] : -1;
-  const int64_t G = bd.size() >= 2 ? bd[bd.size() - 2] : -1;
-  if (!m.ok || n.element_count() != p.element_count() ||
-      e2b.element_count() != static_cast<size_t>(m.B * m.S) || R < 0 || G < 0 ||
-      bd[bd.size() - 1] != 5 || out->element_count() != static_cast<size_t>(m.B * m.c * R) ||
-      blocks.element_count() % static_cast<size_t>(5 * G) != 0)
+  const int64_t R = od.size() == 2 ? od[1] : -1;
+  const int64_t G = blocks.dimensions().size() == 2 ? blocks.dimensions()[0] : -1;
+  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
+      n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(T.n) || R < 0 || G < 0 ||
+      blocks.dimensions()[1] != 5)
     return ffi::Error::InvalidArgument(
-        "fduvlm normalwash_rings: shapes p[..., c, 3], n[..., c, 3], table[..., 7, S], "
-        "blocks[..., G, 5]");
-  const int32_t* bk = blocks.typed_data();  // every member's block table is the same
-  if (!blocks_inside(bk, G, m.S, R))
+        "fduvlm normalwash_rings: shapes p[c,3], n[c,3], table[7,S], blocks[G,5]");
+  const int32_t* bk = blocks.typed_data();
+  if (!blocks_inside(bk, G, T.n, R))
     return ffi::Error::InvalidArgument("fduvlm normalwash_rings: a block outside the "
                                        "segments or the rings");
-  const double *P = p.typed_data(), *N = n.typed_data(), *D = table.typed_data(),
-               *e2 = e2b.typed_data();
+  const double* P = p.typed_data();
+  const double* N = n.typed_data();
+  const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  for_member_rows(pool, m, threads_for(m.B * m.c * m.S), [&](int64_t b, int64_t i0, int64_t i1) {
-    normalwash_rings_rows(table_at(D + b * 7 * m.S, m.S), P + b * m.c * 3, N + b * m.c * 3,
-                          e2 + b * m.S, bk, G, R, o + b * m.c * R, i0, i1);
-  });
+  for_blocks(pool, c, threads_for(c * T.n),
+             [&](int, int64_t i0, int64_t i1) {
+               normalwash_rings_rows(T, P, N, e2, bk, G, R, o, i0, i1);
+             });
   return ffi::Error::Success();
 }
 

@@ -378,8 +378,9 @@ def test_materialize_is_the_identity_and_a_fusion_boundary():
     assert np.isnan(bad).all()
     assert materialize(jnp.zeros((0, 3))).shape == (0, 3)
 
-    # the compiled solve of a small edgewise rotor: gathers that recompute the kinematics'
-    # sines (the lu_solve's own right-hand-side gather aside) only without materialize
+    # the compiled solve of a small edgewise rotor: segment-endpoint gathers that recompute the
+    # kinematics' sines only without materialize (the permuted right-hand side of the LU
+    # solve, M x P = 12 values, is a gather too and keeps its trig: it is not counted)
     from fduvlm.cases import rotor_case
     from fduvlm.core import geometry, topology
     from fduvlm.core.uvlm import solve_case
@@ -388,6 +389,8 @@ def test_materialize_is_the_identity_and_a_fusion_boundary():
                    flow="edgewise", nc=1, ns=2, harmonics=1, rows=9, dt=2 * math.pi / 540)
     case = r.replace(flow=f.Flow((4.0, 0.0, -1.0), r.flow.density), inflow="freestream")
 
+    n_seg = sum((x.nc + 1) * x.ns + x.nc * (x.ns + 1) for x in case.surfaces)  # bound, 14
+
     def trig_gathers():
         jax.clear_caches()
         hlo = jax.jit(solve_case).lower(case).compile().as_text()
@@ -395,8 +398,9 @@ def test_materialize_is_the_identity_and_a_fusion_boundary():
         for m in re.finditer(r"\n  %\S+ = \S+ fusion\(.*?calls=(%[\w.\-]+)[^\n]*", hlo):
             i = hlo.find(m.group(1) + " (")
             body = hlo[i:hlo.find("\n}\n", i)]
-            n += bool(" gather(" in body and re.search(r" (sine|cosine)\(", body)
-                      and "lu_solve" not in m.group(0))
+            gathers = re.findall(r"= f64\[([\d,]*)\]\S* gather\(", body)
+            big = any(math.prod(int(d) for d in g.split(",") if d) > 3 * n_seg for g in gathers)
+            n += bool(big and re.search(r" (sine|cosine)\(", body))
         return n
 
     assert trig_gathers() == 0

@@ -24,11 +24,11 @@ def materialize(x):
 
     XLA fuses an elementwise producer into each consumer and recomputes it per element read:
     the wake nodes' kinematics (a sine and a cosine per node coordinate) were evaluated again
-    for every segment endpoint gathered from them, 40% of a small rotor's solve. XLA:CPU drops
-    ``lax.optimization_barrier``; a ``while_loop`` whose trip count it cannot know is a
-    boundary no fusion crosses. The loop runs only if ``x``'s first element is NaN, and then
-    returns all NaN; otherwise it does not run and returns ``x`` bit for bit. The tangent is
-    the identity (linear, so reverse mode transposes it)."""
+    for every segment endpoint gathered from them (3.6 of a small rotor's 16.5 ms of
+    operator time). XLA:CPU drops ``lax.optimization_barrier``; a ``while_loop`` whose trip
+    count it cannot know is a boundary no fusion crosses. The loop runs only if ``x``'s
+    first element is NaN, and then returns all NaN; otherwise it does not run and returns
+    ``x`` bit for bit. The tangent is the identity (linear, so reverse mode transposes it)."""
     if x.size == 0:
         return x
     flag = jnp.isnan(x.ravel()[0]).astype(jnp.int32)

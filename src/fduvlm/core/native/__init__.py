@@ -118,7 +118,8 @@ def _build(path: Path, cxx: str) -> None:
 
 def threads() -> int:
     """Threads over a chunk's points: ``FDUVLM_NATIVE_THREADS`` if set, else the CPUs this
-    process may run on (XLA:CPU runs the chunk loop on one thread; the others are idle)."""
+    process may run on. The blocks of a chunk's points run on XLA's own thread pool, which
+    they share with XLA's other work (theory 3.8)."""
     env = os.environ.get("FDUVLM_NATIVE_THREADS")
     if env:
         try:

@@ -32,8 +32,8 @@ constexpr double kFourPiInv = 0.25 / 3.14159265358979323846;
 // blocks of rows, run on XLA's own intra-op thread pool (the FFI ThreadPool) and the calling
 // thread. A chunk below kParallelPairs pairs runs on one thread (the hand-off would cost more
 // than it saves). OpenMP threads did this before: their team spun beside XLA's own pool
-// threads on the same cores between calls, and a small solve's kernel calls ran 2-3x slower
-// than on one thread (theory 3.8).
+// threads on the same cores between calls, and a small solve's kernel calls ran about 2x
+// slower than on one thread (theory 3.8).
 int g_threads = 1;
 constexpr int64_t kParallelPairs = 16384;
 

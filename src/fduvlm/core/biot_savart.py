@@ -31,6 +31,7 @@ import jax
 import jax.numpy as jnp
 
 from . import native
+from .lattice import dot3
 from .parallel import map_instances
 
 FOUR_PI_INV = 1.0 / (4.0 * math.pi)
@@ -118,7 +119,7 @@ def _components_jvp(primals, tangents):
 def segment_table(a, b, rc2):
     """Per-segment constants ``[7, S]``: a (3), r0 = b - a (3), ``rc^2 |r0|^2 + floor``."""
     r0 = b - a
-    l2 = rc2 * jnp.sum(r0 * r0, axis=-1) + _TINY4
+    l2 = rc2 * dot3(r0, r0) + _TINY4
     return jnp.stack([a[:, 0], a[:, 1], a[:, 2], r0[:, 0], r0[:, 1], r0[:, 2], l2])
 
 
@@ -150,7 +151,7 @@ def segment_kernel(p, a, b, rc2):
     p : [..., 3] field points; a, b : [..., 3] segment ends; rc2 : core radius squared (m^2).
     """
     r0 = b - a
-    l2 = rc2 * jnp.sum(r0 * r0, axis=-1) + _TINY4
+    l2 = rc2 * dot3(r0, r0) + _TINY4
     f, cx, cy, cz = _components(p[..., 0], p[..., 1], p[..., 2], a[..., 0], a[..., 1],
                                 a[..., 2], r0[..., 0], r0[..., 1], r0[..., 2], l2,
                                 END_SMOOTHING**2 * rc2 + _TINY)

@@ -15,11 +15,12 @@ row (a quarter panel behind the trailing edge) belong to the shed wake and carry
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from .bound_mesh import load_fractions, ring_centroids
 from .geometry import MIRROR, rotor_frame
 from .influence import lattice_velocity
-from .topology import segments
+from .lattice import materialize
 
 
 def _unit(v):
@@ -37,16 +38,20 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     """
     rho = case.flow.density
     v_inf = jnp.asarray(case.flow.velocity, dtype=float)
-    ab, bb = segments(geo["nodes"], top.bound)
-    gb = top.bound.segment_strengths(G)
-    t = jnp.asarray(load_fractions(case))[:, None]  # the load point of each segment (8.1a)
+    # the loaded segments only: the spanwise segments of the last ring row carry none, and
+    # the velocity (most of a solve's loads, theory 8.1b) is not evaluated there
+    k = np.flatnonzero(~top.bound.trailing_span)
+    seg_a, seg_b = top.bound.seg_a[k], top.bound.seg_b[k]
+    nodes = materialize(geo["nodes"])
+    ab, bb = nodes[:, seg_a], nodes[:, seg_b]
+    gb = top.bound.segment_strengths(G)[..., k]
+    t = jnp.asarray(load_fractions(case)[k])[:, None]  # the load point of each segment (8.1a)
     mid = ab + t * (bb - ab)
-    va, vb = geo_dot["nodes"][:, top.bound.seg_a], geo_dot["nodes"][:, top.bound.seg_b]
+    va, vb = geo_dot["nodes"][:, seg_a], geo_dot["nodes"][:, seg_b]
     mid_dot = va + t * (vb - va)
     v_ind = lattice_velocity(case, top, mid, geo["nodes"], wnodes, G, Gw)
     v_rel = v_inf - mid_dot + v_ind
-    loaded = jnp.asarray(~top.bound.trailing_span, dtype=float)
-    f_seg = rho * (gb * loaded)[..., None] * jnp.cross(v_rel, bb - ab)
+    f_seg = rho * gb[..., None] * jnp.cross(v_rel, bb - ab)
     f_ring = rho * (Gdot * geo["area"])[..., None] * geo["normal"]
     ref = jnp.asarray(case.reference.point, dtype=float)
     force = jnp.sum(f_seg, axis=1) + jnp.sum(f_ring, axis=1)

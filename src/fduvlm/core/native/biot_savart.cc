@@ -36,6 +36,7 @@ constexpr double kFourPiInv = 0.25 / 3.14159265358979323846;
 // slower than on one thread (theory 3.8).
 int g_threads = 1;
 constexpr int64_t kParallelPairs = 16384;
+constexpr int kRowSplit = 8;
 
 inline int threads_for(int64_t pairs) { return pairs >= kParallelPairs ? g_threads : 1; }
 
@@ -45,7 +46,8 @@ inline int threads_for(int64_t pairs) { return pairs >= kParallelPairs ? g_threa
 // when every block is done; a pool task that starts after that finds none left and touches
 // only the shared counters it holds.
 template <class F>
-void for_blocks(ffi::ThreadPool& pool, int64_t c, int nt, const F& body) {
+void for_blocks(ffi::ThreadPool& pool, int64_t c, int nt, const F& body, int nb = 0) {
+  if (nb < nt) nb = nt;
   if (nt <= 1 || c < 2) {
     body(0, int64_t{0}, c);
     return;
@@ -55,9 +57,9 @@ void for_blocks(ffi::ThreadPool& pool, int64_t c, int nt, const F& body) {
   };
   auto st = std::make_shared<Counters>();
   const F* fn = &body;
-  auto run = [st, fn, c, nt]() {
-    for (int k = st->next.fetch_add(1); k < nt; k = st->next.fetch_add(1)) {
-      (*fn)(k, c * k / nt, c * (k + 1) / nt);
+  auto run = [st, fn, c, nb]() {
+    for (int k = st->next.fetch_add(1); k < nb; k = st->next.fetch_add(1)) {
+      (*fn)(k, c * k / nb, c * (k + 1) / nb);
       st->done.fetch_add(1, std::memory_order_release);
     }
   };
@@ -66,7 +68,13 @@ void for_blocks(ffi::ThreadPool& pool, int64_t c, int nt, const F& body) {
     pool.Schedule(std::move(task));
   }
   run();
-  while (st->done.load(std::memory_order_acquire) < nt) std::this_thread::yield();
+  while (st->done.load(std::memory_order_acquire) < nb) std::this_thread::yield();
+}
+
+// row-independent kernels (each point's output its own): kRowSplit blocks a thread, so that
+// a pool thread that starts late, or shares its core, holds the caller back by a small block
+inline int row_blocks(int nt, int64_t c) {
+  return static_cast<int>(std::min<int64_t>(c, static_cast<int64_t>(nt) * kRowSplit));
 }
 
 struct Table {
@@ -131,8 +139,10 @@ ffi::Error velocity_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buf
   const double* g = gamma.typed_data();
   const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  for_blocks(pool, c, threads_for(c * T.n),
-             [&](int, int64_t i0, int64_t i1) { velocity_rows(T, P, g, e2, o, i0, i1); });
+  const int nt = threads_for(c * T.n);
+  for_blocks(
+      pool, c, nt, [&](int, int64_t i0, int64_t i1) { velocity_rows(T, P, g, e2, o, i0, i1); },
+      row_blocks(nt, c));
   return ffi::Error::Success();
 }
 
@@ -163,8 +173,10 @@ ffi::Error normalwash_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::B
   const double* N = n.typed_data();
   const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  for_blocks(pool, c, threads_for(c * T.n),
-             [&](int, int64_t i0, int64_t i1) { normalwash_rows(T, P, N, e2, o, i0, i1); });
+  const int nt = threads_for(c * T.n);
+  for_blocks(
+      pool, c, nt, [&](int, int64_t i0, int64_t i1) { normalwash_rows(T, P, N, e2, o, i0, i1); },
+      row_blocks(nt, c));
   return ffi::Error::Success();
 }
 
@@ -236,10 +248,12 @@ ffi::Error normalwash_rings_impl(ffi::ThreadPool pool,
   const double* N = n.typed_data();
   const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  for_blocks(pool, c, threads_for(c * T.n),
+  const int nt = threads_for(c * T.n);
+  for_blocks(pool, c, nt,
              [&](int, int64_t i0, int64_t i1) {
                normalwash_rings_rows(T, P, N, e2, bk, G, R, o, i0, i1);
-             });
+             },
+             row_blocks(nt, c));
   return ffi::Error::Success();
 }
 
@@ -346,10 +360,12 @@ ffi::Error velocity_jvp_impl(ffi::ThreadPool pool,
   const double *P = p.typed_data(), *dP = dpb.typed_data(), *g = gamma.typed_data(),
                *dg = dgamma.typed_data(), *e2 = e2b.typed_data(), *de2 = de2b.typed_data();
   double* o = out->typed_data();
-  for_blocks(pool, c, threads_for(c * T.n),
+  const int nt = threads_for(c * T.n);
+  for_blocks(pool, c, nt,
              [&](int, int64_t i0, int64_t i1) {
                velocity_jvp_rows(T, dT, P, dP, g, dg, e2, de2, o, i0, i1);
-             });
+             },
+             row_blocks(nt, c));
   return ffi::Error::Success();
 }
 
@@ -456,10 +472,12 @@ ffi::Error normalwash_jvp_impl(ffi::ThreadPool pool,
   const double *P = p.typed_data(), *N = n.typed_data(), *dP = dpb.typed_data(),
                *dN = dnb.typed_data(), *e2 = e2b.typed_data(), *de2 = de2b.typed_data();
   double* o = out->typed_data();
-  for_blocks(pool, c, threads_for(c * T.n),
+  const int nt = threads_for(c * T.n);
+  for_blocks(pool, c, nt,
              [&](int, int64_t i0, int64_t i1) {
                normalwash_jvp_rows(T, dT, P, N, dP, dN, e2, de2, o, i0, i1);
-             });
+             },
+             row_blocks(nt, c));
   return ffi::Error::Success();
 }
 

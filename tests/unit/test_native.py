@@ -248,6 +248,49 @@ def test_native_kernel_switched_off_or_unbuildable_falls_back_to_jax(tmp_path):
     assert one["threads"] == 1 or not one["native"]
 
 
+def _lapack_in_subprocess(**env_extra):
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS",
+                        "FDUVLM_LAPACK_THREADS")}
+    env.update(env_extra)
+    code = ("import json; from fduvlm.core import native; "
+            "print(json.dumps(native.status()['lapack_threads']))")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, timeout=300)
+
+
+def test_lapack_behind_jax_runs_on_one_thread_unless_the_user_chose():
+    """Theory 3.8e: ``import fduvlm.core`` sets SciPy's OpenBLAS (the LAPACK of jaxlib's CPU
+    factorisations) to one thread and it reports one; ``FDUVLM_LAPACK_THREADS`` sets another
+    number, ``keep`` or the user's own ``OPENBLAS_NUM_THREADS`` leave it alone; a bad value is
+    an error that names the variable."""
+    import glob
+    import json
+
+    import scipy
+
+    wheel_blas = glob.glob(os.path.join(os.path.dirname(scipy.__file__), os.pardir,
+                                        "scipy.libs", "*openblas*.so*"))
+
+    def status(**env):
+        r = _lapack_in_subprocess(**env)
+        assert r.returncode == 0, r.stderr
+        return json.loads(r.stdout.strip().splitlines()[-1])
+
+    default = status()
+    assert default["requested"] == 1
+    if wheel_blas:  # SciPy's wheel: its OpenBLAS must be found and set
+        assert default["libraries"], default
+    assert all(n == 1 for n in default["libraries"].values()), default
+    two = status(FDUVLM_LAPACK_THREADS="2")
+    assert two["requested"] == 2 and all(n == 2 for n in two["libraries"].values()), two
+    assert status(FDUVLM_LAPACK_THREADS="keep") == {"requested": None, "libraries": {}}
+    assert status(OPENBLAS_NUM_THREADS="2") == {"requested": None, "libraries": {}}
+    bad = _lapack_in_subprocess(FDUVLM_LAPACK_THREADS="0")
+    assert bad.returncode != 0 and "FDUVLM_LAPACK_THREADS" in bad.stderr
+    assert "'0'" in bad.stderr and "keep" in bad.stderr
+
+
 @needs_native
 def test_compiled_permutation_equals_jax_and_solves_agree():
     """eq. 7.5b: the compiled permutation of LAPACK's pivots equals

@@ -177,10 +177,15 @@ def enabled() -> bool:
 
 
 def status() -> dict:
-    """``{"native": bool, "reason": str, "library": path or None, "threads": int}``."""
+    """``{"native": bool, "reason": str, "library": path or None, "threads": int,
+    "lapack_threads": dict}``: the last, what :mod:`fduvlm._blas` set the OpenBLAS behind
+    JAX's CPU LAPACK to (theory 3.8e)."""
+    from ..._blas import status as lapack_status
+
     on = enabled()
     return {"native": on, "reason": _state["why"], "library": _state["path"],
-            "threads": _state.get("threads", 1) if on else 1}
+            "threads": _state.get("threads", 1) if on else 1,
+            "lapack_threads": lapack_status()}
 
 
 @contextlib.contextmanager

@@ -40,7 +40,8 @@ constexpr int kRowSplit = 8;
 
 inline int threads_for(int64_t pairs) { return pairs >= kParallelPairs ? g_threads : 1; }
 
-// body(k, i0, i1) for the blocks k = 0..nt-1 of rows [c k / nt, c (k+1) / nt): block k always
+// body(k, i0, i1) for the blocks k = 0..nb-1 of rows [c k / nb, c (k+1) / nb) (nb >= nt, by
+// default nt), run by nt threads: the caller and nt - 1 pool tasks. Block k always
 // gets the same rows and its own scratch and accumulators (index k), whichever thread runs it,
 // so the result does not depend on the scheduling. The caller takes blocks too and returns
 // when every block is done; a pool task that starts after that finds none left and touches

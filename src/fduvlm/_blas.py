@@ -32,7 +32,7 @@ _ENV = "FDUVLM_LAPACK_THREADS"
 _USER_VARS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 _SETTERS = ("scipy_openblas_set_num_threads", "openblas_set_num_threads")
 _GETTERS = ("scipy_openblas_get_num_threads", "openblas_get_num_threads")
-_state: dict = {"done": False, "status": None}
+_state: dict = {"status": None}  # what limit_lapack_threads did, once per process
 
 
 def requested():
@@ -45,15 +45,9 @@ def requested():
         return 1
     if env.strip().lower() == "keep":
         return None
-    try:
-        n = int(env)
-    except ValueError:
-        n = 0
-    if n < 1:
-        from .errors import FduvlmInputError
+    from .errors import check_thread_count
 
-        raise FduvlmInputError(_ENV, env, "must be a whole number of threads (>= 1) or 'keep'")
-    return n
+    return check_thread_count(_ENV, env, " or 'keep'")
 
 
 def _loaded_openblas():
@@ -75,12 +69,11 @@ def _symbol(lib, names):
     return None
 
 
-def limit_lapack_threads(force: bool = False) -> dict:
-    """Set the threads of the OpenBLAS behind JAX's CPU LAPACK (see the module docstring);
-    once per process unless ``force``. Returns :func:`status`."""
-    if _state["done"] and not force:
+def limit_lapack_threads() -> dict:
+    """Set the threads of the OpenBLAS behind JAX's CPU LAPACK (see the module docstring),
+    once per process. Returns :func:`status`."""
+    if _state["status"] is not None:
         return _state["status"]
-    _state["done"] = True
     n = requested()
     out = {"requested": n, "libraries": {}}
     if n is not None:

@@ -253,6 +253,18 @@ def check_int(name: str, value, minimum: int):
     return int(value)
 
 
+def check_thread_count(name: str, value: str, also: str = ""):
+    """A thread count read from the environment variable ``name``: a whole number >= 1 (the
+    text ``value``), else :class:`FduvlmInputError`; ``also`` names what else is allowed."""
+    try:
+        n = int(value)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise FduvlmInputError(name, value, "must be a whole number of threads (>= 1)" + also)
+    return n
+
+
 def check_vector3(name: str, value, nonzero: bool = False):
     if _is_traced(value):
         if getattr(value, "shape", None) != (3,):

@@ -223,12 +223,19 @@ def test_native_solve_equals_the_jax_kernel_and_keeps_its_derivatives():
     assert float(many[1]) == pytest.approx(float(sol.mean["CD"]), rel=1e-12)
 
 
-def _status_in_subprocess(env_extra):
-    env = dict(os.environ, **env_extra)
+def _status_process(env_extra, drop=()):
+    """A fresh process that prints ``native.status()`` as JSON, with ``env_extra`` set and
+    the variables ``drop`` removed from this environment."""
+    env = {k: v for k, v in os.environ.items() if k not in drop}
+    env.update(env_extra)
     code = ("import json; from fduvlm.core import native; "
             "print(json.dumps(native.status()))")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                       env=env, timeout=300)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, timeout=300)
+
+
+def _status_in_subprocess(env_extra, drop=()):
+    r = _status_process(env_extra, drop)
     assert r.returncode == 0, r.stderr
     import json
 
@@ -248,15 +255,8 @@ def test_native_kernel_switched_off_or_unbuildable_falls_back_to_jax(tmp_path):
     assert one["threads"] == 1 or not one["native"]
 
 
-def _lapack_in_subprocess(**env_extra):
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS",
-                        "FDUVLM_LAPACK_THREADS")}
-    env.update(env_extra)
-    code = ("import json; from fduvlm.core import native; "
-            "print(json.dumps(native.status()['lapack_threads']))")
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env=env, timeout=300)
+_BLAS_VARS = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS",
+              "FDUVLM_LAPACK_THREADS")
 
 
 def test_lapack_behind_jax_runs_on_one_thread_unless_the_user_chose():
@@ -265,7 +265,6 @@ def test_lapack_behind_jax_runs_on_one_thread_unless_the_user_chose():
     number, ``keep`` or the user's own ``OPENBLAS_NUM_THREADS`` leave it alone; a bad value is
     an error that names the variable."""
     import glob
-    import json
 
     import scipy
 
@@ -273,9 +272,7 @@ def test_lapack_behind_jax_runs_on_one_thread_unless_the_user_chose():
                                         "scipy.libs", "*openblas*.so*"))
 
     def status(**env):
-        r = _lapack_in_subprocess(**env)
-        assert r.returncode == 0, r.stderr
-        return json.loads(r.stdout.strip().splitlines()[-1])
+        return _status_in_subprocess(env, drop=_BLAS_VARS)["lapack_threads"]
 
     default = status()
     assert default["requested"] == 1
@@ -286,7 +283,7 @@ def test_lapack_behind_jax_runs_on_one_thread_unless_the_user_chose():
     assert two["requested"] == 2 and all(n == 2 for n in two["libraries"].values()), two
     assert status(FDUVLM_LAPACK_THREADS="keep") == {"requested": None, "libraries": {}}
     assert status(OPENBLAS_NUM_THREADS="2") == {"requested": None, "libraries": {}}
-    bad = _lapack_in_subprocess(FDUVLM_LAPACK_THREADS="0")
+    bad = _status_process({"FDUVLM_LAPACK_THREADS": "0"}, drop=_BLAS_VARS)
     assert bad.returncode != 0 and "FDUVLM_LAPACK_THREADS" in bad.stderr
     assert "'0'" in bad.stderr and "keep" in bad.stderr
 

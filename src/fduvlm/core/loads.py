@@ -20,7 +20,7 @@ import numpy as np
 from .bound_mesh import load_fractions, ring_centroids
 from .geometry import MIRROR, rotor_frame
 from .influence import lattice_velocity
-from .lattice import materialize
+from .topology import segments
 
 
 def _unit(v):
@@ -42,8 +42,7 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     # the velocity (most of a solve's loads, theory 8.1b) is not evaluated there
     k = np.flatnonzero(~top.bound.trailing_span)
     seg_a, seg_b = top.bound.seg_a[k], top.bound.seg_b[k]
-    nodes = materialize(geo["nodes"])
-    ab, bb = nodes[:, seg_a], nodes[:, seg_b]
+    ab, bb = (x[:, k] for x in segments(geo["nodes"], top.bound))
     gb = top.bound.segment_strengths(G)[..., k]
     t = jnp.asarray(load_fractions(case)[k])[:, None]  # the load point of each segment (8.1a)
     mid = ab + t * (bb - ab)

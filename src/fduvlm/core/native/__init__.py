@@ -122,16 +122,9 @@ def threads() -> int:
     they share with XLA's other work (theory 3.8)."""
     env = os.environ.get("FDUVLM_NATIVE_THREADS")
     if env:
-        try:
-            n = int(env)
-        except ValueError:
-            n = 0
-        if n < 1:
-            from ...errors import FduvlmInputError
+        from ...errors import check_thread_count
 
-            raise FduvlmInputError("FDUVLM_NATIVE_THREADS", env,
-                                   "must be a whole number of threads (>= 1)")
-        return n
+        return check_thread_count("FDUVLM_NATIVE_THREADS", env)
     try:
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):

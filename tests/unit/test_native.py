@@ -186,6 +186,117 @@ def test_native_ring_assembly_in_the_call_equals_the_jax_rings(lattice, q):
             *y, grid, bs._segment_normalwash))(p, n, short, e2[:-1]))
 
 
+def _wake_chunk(q, seed=11):
+    """A wake grid (two surfaces, rows interleaved, 3 rows), random segments, q points with
+    normals, the segment table and end smoothing: a chunk of the wake influence."""
+    from fduvlm.core.topology import topology
+
+    top = topology(((2, 4), (3, 5)), 3)
+    rng = np.random.default_rng(seed)
+    a, b = _segments(rng, top.wake.seg_a.size)
+    p = _points(rng, a, b, q)
+    n = jnp.asarray(rng.normal(size=p.shape))
+    tab = bs.segment_table(a, b, 1e-4)
+    e2 = jnp.full(tab.shape[1:], bs.END_SMOOTHING**2 * 1e-4 + bs._TINY)
+    return top, rng, (p, n, tab, e2)
+
+
+@needs_native
+@pytest.mark.parametrize("q", [37, 300])  # one thread; several (above 16384 pairs)
+def test_native_fold_in_the_call_equals_the_jax_fold_with_its_derivatives(q):
+    """The wake rings folded over their rows inside the compiled call (theory eq. 3.8f),
+    ``o[i, k, t] = sum_j W[j, k] r[i, j nte + t]``, equal ``fold_rows`` of the JAX kernel's
+    rings to 1e-14 of the largest entry; its jvp and vjp in every input, the weights included,
+    equal the JAX ones to 1e-13; a Hessian-vector product (the JAX kernel's second
+    derivatives) and vmap (one call over the batch) likewise; weights whose rows do not divide
+    the rings are refused by name."""
+    top, rng, x4 = _wake_chunk(q)
+    grid = top.wake
+    W = jnp.asarray(rng.normal(size=(top.nw, 5)))
+    x = x4 + (W,)
+
+    def fused(p_, n_, t_, e_, w_):
+        return native.normalwash_rings_fold_chunk(p_, n_, t_, e_, grid, w_, bs.fold_rows,
+                                                  bs._segment_normalwash)
+
+    def ref(p_, n_, t_, e_, w_):
+        return bs.fold_rows(grid.rings_from_segments(bs._segment_normalwash(p_, n_, t_, e_)),
+                            w_)
+
+    def rel(u, v):
+        return float(jnp.max(jnp.abs(u - v)) / max(float(jnp.max(jnp.abs(v))), 1e-300))
+
+    o_n, o_x = jax.jit(fused)(*x), ref(*x)
+    assert o_n.shape == o_x.shape == (q, 5, top.nte)
+    assert rel(o_n, o_x) <= 1e-14
+    dx = tuple(jnp.asarray(rng.normal(size=y.shape)) for y in x)
+    assert rel(jax.jit(lambda *d: jax.jvp(fused, x, d)[1])(*dx), jax.jvp(ref, x, dx)[1]) < 1e-13
+    ct = jnp.asarray(rng.normal(size=o_x.shape))
+    for u, v in zip(jax.jit(lambda c: jax.vjp(fused, *x)[1](c))(ct), jax.vjp(ref, *x)[1](ct),
+                    strict=True):
+        assert rel(u, v) < 1e-13
+
+    def hvp(fn):
+        g = jax.grad(lambda w_: jnp.sum(jnp.sin(fn(x[0][3:], x[1][3:], x[2], x[3], w_))))
+        return jax.jvp(g, (W,), (dx[4],))[1]
+
+    assert rel(jax.jit(lambda: hvp(fused))(), hvp(ref)) < 1e-13
+    Ws = jnp.stack([W, 0.5 * W])
+    many = jax.jit(jax.vmap(lambda w_: fused(*x4, w_)))(Ws)
+    assert rel(many[1], ref(*x4, 0.5 * W)) <= 1e-14
+    vg = jax.jit(jax.vmap(jax.grad(lambda w_: jnp.sum(fused(*x4, w_) ** 2))))(Ws)
+    assert rel(vg[1], jax.grad(lambda w_: jnp.sum(ref(*x4, w_) ** 2))(0.5 * W)) < 1e-13
+    with pytest.raises(ValueError, match="fold weights W: 4 rows"):
+        fused(*x4, jnp.ones((4, 5)))
+
+
+@needs_native
+def test_native_batched_calls_equal_one_call_per_member():
+    """A batch of chunks (vmap over instances, one compiled call for all, theory eq. 3.8f)
+    gives each member what its own call gives - every kernel, its tangent and its transpose
+    - bit for bit where the member's rows are the same (the forward kernels) and to 1e-15
+    otherwise; members differ in every input."""
+    top, rng, (p, n, tab, e2) = _wake_chunk(40, seed=5)
+    grid = top.wake
+    B = 3
+    scale = jnp.asarray([1.0, 0.7, 1.3])
+    P = p[None] * scale[:, None, None] + 0.1 * jnp.arange(B)[:, None, None]
+    N = n[None] * scale[:, None, None]
+    T = tab[None] * scale[:, None, None]
+    E = jnp.broadcast_to(e2, (B,) + e2.shape)
+    G = jnp.asarray(rng.normal(size=(B, tab.shape[1])))
+    W = jnp.asarray(rng.normal(size=(B, top.nw, 4)))
+    kernels = {
+        "velocity": (lambda p_, n_, t_, e_, g_, w_: native.velocity_chunk(
+            p_, t_, g_, e_, bs._velocity_sum)),
+        "normalwash": (lambda p_, n_, t_, e_, g_, w_: native.normalwash_chunk(
+            p_, n_, t_, e_, bs._segment_normalwash)),
+        "rings": (lambda p_, n_, t_, e_, g_, w_: native.normalwash_rings_chunk(
+            p_, n_, t_, e_, grid, bs._segment_normalwash)),
+        "fold": (lambda p_, n_, t_, e_, g_, w_: native.normalwash_rings_fold_chunk(
+            p_, n_, t_, e_, grid, w_, bs.fold_rows, bs._segment_normalwash)),
+    }
+    xs = (P, N, T, E, G, W)
+    for name, fn in kernels.items():
+        out = jax.jit(jax.vmap(fn))(*xs)
+        one = [jax.jit(fn)(*(x[b] for x in xs)) for b in range(B)]
+        for b in range(B):
+            assert bool(jnp.array_equal(out[b], one[b])), name
+        dxs = tuple(jnp.asarray(rng.normal(size=x.shape)) for x in xs)
+        tb = jax.jit(jax.vmap(lambda *a: jax.jvp(fn, a[:6], a[6:])[1]))(*xs, *dxs)
+        ct = jnp.asarray(rng.normal(size=out.shape))
+        vb = jax.jit(jax.vmap(lambda c, *a: jax.vjp(fn, *a)[1](c)))(ct, *xs)
+        for b in range(B):
+            x_b = tuple(x[b] for x in xs)
+            t1 = jax.jit(lambda *a: jax.jvp(fn, a[:6], a[6:])[1])(*x_b, *(d[b] for d in dxs))
+            scale_t = float(jnp.max(jnp.abs(t1)))
+            assert float(jnp.max(jnp.abs(tb[b] - t1))) <= 1e-15 * scale_t, name
+            v1 = jax.jit(lambda c, *a: jax.vjp(fn, *a)[1](c))(ct[b], *x_b)
+            for u, v in zip((y[b] for y in vb), v1, strict=True):
+                assert float(jnp.max(jnp.abs(u - v))) <= 1e-15 * max(
+                    float(jnp.max(jnp.abs(v))), 1e-300), name
+
+
 @needs_native
 def test_native_solve_equals_the_jax_kernel_and_keeps_its_derivatives():
     """The paper's case solved with the compiled kernel equals the JAX kernel's solve to

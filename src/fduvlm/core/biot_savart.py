@@ -32,7 +32,7 @@ import jax.numpy as jnp
 
 from . import native
 from .lattice import dot3
-from .parallel import map_instances
+from .parallel import map_instances, shard_count
 
 FOUR_PI_INV = 1.0 / (4.0 * math.pi)
 _TINY = 1e-30  # m^2 floor inside the square roots: keeps gradients finite at r = 0
@@ -231,6 +231,10 @@ def map_points(fn, point_args, inst_args=(), budget: int = DEFAULT_BUDGET,
         out = jax.tree_util.tree_map(
             lambda y: y[None],
             one_instance((tuple(x[0] for x in chunks), tuple(x[0] for x in inst_args))))
+    elif native and nchunk == 1 and shard_count(devices, M) == 1:
+        # every instance in one compiled call (theory eq. 3.8f): the kernels take a batch, so
+        # no instance loop slices each instance's segment table out and writes its result back
+        out = jax.vmap(one_instance)((chunks, tuple(inst_args)))
     else:
         out = map_instances(one_instance, (chunks, tuple(inst_args)), devices)
     return jax.tree_util.tree_map(
@@ -304,18 +308,27 @@ def gather_rings(ring_seg, ring_sign):
     return rings
 
 
-def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
+def fold_rows(r, W):
+    """``o[..., c, k, t] = sum_j W[..., j, k] r[..., c, j nte + t]`` for rings ``r[..., c, nw
+    * nte]`` (point c, row j, column t) and weights ``W[..., nw, K]`` (the same leading axes,
+    no point axis): the wake influence folded with the shed-circulation weights (eq. 7.2)."""
+    nw = W.shape[-2]
+    return jnp.einsum("...cjt,...jk->...ckt", r.reshape(r.shape[:-1] + (nw, -1)), W)
+
+
+def ring_normalwash(points, normals, a, b, rc2, rings, fold=None,
                     budget: int = DEFAULT_BUDGET, devices=1, precision="float64"):
-    """Normal velocity per unit ring circulation ``[(M,) P, R]`` (or ``post`` of it).
+    """Normal velocity per unit ring circulation ``[(M,) P, R]``, or with ``fold`` (weights
+    ``[(M,) nw, K]``, per instance) the rings folded over their ``nw`` rows,
+    :func:`fold_rows`, ``[(M,) P, K, R / nw]`` (eq. 7.2), chunk by chunk.
 
     Each unique segment is evaluated once; ``rings(w[c, S]) -> [c, R]`` assembles the ring
     influences (theory eq. 3.3): :meth:`GridTopology.rings_from_segments` for structured
-    lattices (slicing), or :func:`gather_rings`. ``post(r, *args_i)`` reduces a chunk
-    ``r[c, R]`` with per-instance ``post_args`` (arrays ``[M, ...]``).
+    lattices (slicing), or :func:`gather_rings`. For a grid lattice on the compiled kernels
+    the assembly (eq. 3.8b) and the fold (eq. 3.8f) run inside the compiled call.
     """
     single, points, (normals, a, b) = _batched(points, normals, a, b)
-    if single:
-        post_args = tuple(x[None] for x in post_args)
+    fold_args = () if fold is None else (fold[None] if single else fold,)
     table = jax.vmap(lambda a_, b_: segment_table(a_, b_, rc2))(a, b)
     use_native = _native_kernel(precision)
     grid = getattr(rings, "__self__", None)  # a GridTopology's rings_from_segments
@@ -325,7 +338,10 @@ def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
     e2 = END_SMOOTHING**2 * rc2 + _TINY  # the compiled kernels' end smoothing (eq. 3.1a)
 
     def chunk(pts, inst):
-        (p, n), (tab, *pargs) = pts, inst
+        (p, n), (tab, *W) = pts, inst
+        if fused and W:  # assembly and fold inside the compiled call (theory eq. 3.8f)
+            return native.normalwash_rings_fold_chunk(p, n, tab, e2, grid, W[0], fold_rows,
+                                                      _segment_normalwash)
         if fused:  # the ring assembly inside the compiled call (theory eq. 3.8b)
             r = native.normalwash_rings_chunk(p, n, tab, e2, grid, _segment_normalwash)
         else:
@@ -336,8 +352,8 @@ def ring_normalwash(points, normals, a, b, rc2, rings, post=None, post_args=(),
                 n = n.astype(f.dtype)
                 w = (f * (cx * n[:, 0:1] + cy * n[:, 1:2] + cz * n[:, 2:3])).astype(p.dtype)
             r = rings(w)  # [c, R]: in float64 (in float32 the ring sums lose a digit)
-        return r if post is None else post(r, *pargs)
+        return r if not W else fold_rows(r, W[0])
 
-    out = map_points(chunk, (points, normals), (table,) + tuple(post_args), budget, a.shape[1],
+    out = map_points(chunk, (points, normals), (table,) + fold_args, budget, a.shape[1],
                      devices=devices, native=use_native)
     return out[0] if single else out

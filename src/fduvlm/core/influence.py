@@ -65,17 +65,16 @@ def segment_velocity(case, points, a, b, gamma, rc2=None):
     return lo + hi * jnp.asarray(MIRROR, dtype=v.dtype)
 
 
-def normalwash(case, points, normals, a, b, rings, post=None, post_args=(), rc2=None):
+def normalwash(case, points, normals, a, b, rings, fold=None, rc2=None):
     """:func:`~fduvlm.core.biot_savart.ring_normalwash` with the case's budget, devices and
     kernel precision and the core ``rc2`` (None: the bound core); a mirror-symmetric case
     adds the image lattice's normal wash, ``n . R v(R p) = (R n) . v(R p)`` (eq. 3.7): the
-    points and normals are mirrored, not the segments, and ``post`` (linear) may fold before
-    the halves are summed."""
+    points and normals are mirrored, not the segments, and the rows are folded with ``fold``
+    (linear) before the halves are summed."""
     k, pts, (nrm,) = _with_images(case, points, normals)
     rc2 = core_radius_sq(case) if rc2 is None else rc2
-    w = ring_normalwash(pts, nrm, a, b, rc2, rings, post=post,
-                        post_args=post_args, budget=case.memory_budget, devices=case.devices,
-                        precision=case.precision)
+    w = ring_normalwash(pts, nrm, a, b, rc2, rings, fold=fold, budget=case.memory_budget,
+                        devices=case.devices, precision=case.precision)
     if k is None:
         return w
     lo, hi = jnp.split(w, [k], axis=points.ndim - 2)
@@ -129,18 +128,14 @@ def influence(case, top: Topology, geo, wnodes, W, share=True):
     the bound AIC is built once, at the first instance, and returned as ``A[1, P, P]``: the
     harmonic solve (:func:`~fduvlm.core.solve.harmonic_solve`) takes it as every
     instance's."""
-    nte, nw = top.nte, top.nw
     ab, bb = segments(geo["nodes"], top.bound)
     aw, bw = segments(wnodes, top.wake)
     k = slice(0, 1) if share and shares_bound_aic(case) else slice(None)  # eq. 7.5a
     A = normalwash(case, geo["colloc"][k], geo["normal"][k], ab[k], bb[k],
                    top.bound.rings_from_segments)
-
-    def fold(r, W_i):  # [c, nw*nte] (row-interleaved) -> [c, M, nte]
-        return jnp.einsum("pjt,jm->pmt", r.reshape(r.shape[0], nw, nte), W_i)
-
+    # the wake rings (row-interleaved, [P, nw * nte]) folded with W_i[nw, M] -> [P, M, nte]
     C = normalwash(case, geo["colloc"], geo["normal"], aw, bw, top.wake.rings_from_segments,
-                   post=fold, post_args=(W,), rc2=wake_core_sq(case))
+                   fold=W, rc2=wake_core_sq(case))
     return A, C
 
 

@@ -49,7 +49,9 @@ FLAGS = ("-std=c++17", "-O3", "-march=native", "-fno-math-errno", "-ffp-contract
          "-fopenmp-simd", "-shared", "-fPIC", "-w")
 TARGETS = ("fduvlm_velocity", "fduvlm_normalwash", "fduvlm_velocity_jvp",
            "fduvlm_velocity_vjp", "fduvlm_normalwash_jvp", "fduvlm_normalwash_vjp",
-           "fduvlm_normalwash_rings", "fduvlm_normalwash_rings_vjp", "fduvlm_permutation")
+           "fduvlm_normalwash_rings", "fduvlm_normalwash_rings_vjp",
+           "fduvlm_normalwash_rings_fold", "fduvlm_normalwash_rings_fold_vjp",
+           "fduvlm_permutation")
 OFF = ("0", "off", "false", "no", "none")
 
 _state = {"tried": False, "lib": None, "why": "not loaded yet", "path": None, "forced": None}
@@ -215,7 +217,7 @@ def permutation(pivots, m):
 # its transpose dK^T(x; ybar). K is a custom_jvp whose rule is K and dK; dK and dK^T are JAX
 # primitives, each the other's transpose, so forward mode runs dK, reverse mode dK^T (one
 # fused pass over the pairs each), and their own derivatives (second order) are the JAX
-# kernel's. Under vmap each runs once per member (lax.map).
+# kernel's. Under vmap each is one call over the batch (the compiled loops take leading axes).
 
 
 def velocity_chunk(p, table, gamma, e2, reference):
@@ -265,7 +267,7 @@ def normalwash_rings_chunk(p, n, table, e2, topology, reference):
     @jax.custom_jvp
     def k(p, n, table, e2):
         out = jax.ShapeDtypeStruct((p.shape[0], n_rings), jnp.float64)
-        return jax.ffi.ffi_call("fduvlm_normalwash_rings", out, vmap_method="sequential")(
+        return jax.ffi.ffi_call("fduvlm_normalwash_rings", out, vmap_method="broadcast_all")(
             p, n, table, e2, jnp.asarray(blocks))
 
     @k.defjvp
@@ -273,6 +275,90 @@ def normalwash_rings_chunk(p, n, table, e2, topology, reference):
         return k(*x), tangent.bind(*x, *dx)
 
     return k(p, n, table, e2)
+
+
+def normalwash_rings_fold_chunk(p, n, table, e2, topology, W, fold, reference):
+    """:func:`normalwash_rings_chunk` folded over the ring rows inside the compiled call
+    (theory eq. 3.8f): ``fold(r, W)`` ``[c, K, nte]`` for weights ``W[nw, K]``, where ``fold``
+    is ``o[i, k, t] = sum_j W[j, k] r[i, j nte + t]`` (the wake influence folded with the
+    shed-circulation weights, eq. 7.2), without the chunk's ``[c, R]`` rings in memory. Its
+    tangent is ``fold`` of the rings' compiled tangent plus this call with the weights'
+    tangent; the transpose is one compiled call that also gives the weights' cotangent."""
+    e2 = jnp.broadcast_to(e2, table.shape[1:]).astype(jnp.float64)
+    blocks, n_rings = ring_blocks(topology)
+    if _load() is None:
+        raise RuntimeError(f"the native kernel is not available: {_state['why']}")
+    nw, K = W.shape
+    if nw < 1 or n_rings % nw:
+        raise ValueError(f"fold weights W: {nw} rows do not divide the lattice's {n_rings} "
+                         "rings")
+    tangent, _ = _fold_primitives(reference, topology, blocks, n_rings, fold)
+
+    @jax.custom_jvp
+    def k(p, n, table, e2, W):
+        return _fold_call(p, n, table, e2, W, blocks, n_rings)
+
+    @k.defjvp
+    def k_jvp(x, dx):
+        return k(*x), tangent.bind(*x, *dx)
+
+    return k(p, n, table, e2, W.astype(jnp.float64))
+
+
+def _fold_call(p, n, table, e2, W, blocks, n_rings):
+    """The compiled ``fduvlm_normalwash_rings_fold`` (leading axes: a batch)."""
+    out = jax.ShapeDtypeStruct(p.shape[:-1] + (W.shape[-1], n_rings // W.shape[-2]),
+                               jnp.float64)
+    return jax.ffi.ffi_call("fduvlm_normalwash_rings_fold", out, vmap_method="broadcast_all")(
+        p, n, table, e2, jnp.asarray(blocks), W)
+
+
+def _fold_primitives(reference, topology, blocks, n_rings, fold):
+    """Tangent and transpose primitives of :func:`normalwash_rings_fold_chunk` (theory 3.8f):
+    the tangent ``fold(rings(dK(x; dx)), W) + K_fold(x; dW)`` (linear in the tangents: the
+    fold is linear in the rings and in the weights), its transpose one compiled call
+    (``fduvlm_normalwash_rings_fold_vjp``) that unfolds each point's cotangent onto its
+    rings, takes it through the rings' transpose and contracts the point's primal rings with
+    it for the weights' cotangent."""
+    key = ("normalwash_rings_fold", reference, blocks.tobytes(), n_rings, fold)
+    if key in _PRIMITIVES:
+        return _PRIMITIVES[key]
+    from jax.extend.core import Primitive
+    from jax.interpreters import batching, mlir
+
+    seg_tangent, _ = _primitives("normalwash", reference)
+    rings = topology.rings_from_segments
+    n_x = 5
+    tangent = Primitive("fduvlm_normalwash_rings_fold_tangent")
+    transpose = Primitive("fduvlm_normalwash_rings_fold_transpose")
+    transpose.multiple_results = True
+
+    def tangent_fn(*a):
+        x, dx = a[:n_x], a[n_x:]
+        return (fold(rings(seg_tangent.bind(*x[:4], *dx[:4])), x[4])
+                + _fold_call(*x[:4], dx[4], blocks, n_rings))
+
+    def transpose_fn(*a):
+        x, ct = a[:n_x], a[n_x]
+        outs = [jax.ShapeDtypeStruct(y.shape, jnp.float64) for y in x]
+        return jax.ffi.ffi_call("fduvlm_normalwash_rings_fold_vjp", outs,
+                                vmap_method="broadcast_all")(*x, jnp.asarray(blocks), ct)
+
+    tangent.def_abstract_eval(lambda *a: jax.core.ShapedArray(
+        a[0].shape[:-1] + (a[4].shape[-1], n_rings // a[4].shape[-2]), jnp.float64))
+    transpose.def_abstract_eval(
+        lambda *a: [jax.core.ShapedArray(x.shape, jnp.float64) for x in a[:n_x]])
+    for prim, fn, many in ((tangent, tangent_fn, False), (transpose, transpose_fn, True)):
+        prim.def_impl(_jitted_bind(prim))
+        mlir.register_lowering(prim, mlir.lower_fun(fn, multiple_results=many), platform="cpu")
+        batching.primitive_batchers[prim] = _batch_in_call(prim)
+
+    def fold_reference(*x):
+        return fold(rings(reference(*x[:4])), x[4])
+
+    _link(tangent, transpose, n_x, fold_reference)
+    _PRIMITIVES[key] = (tangent, transpose)
+    return _PRIMITIVES[key]
 
 
 def _link(tangent, transpose, n_x, reference):
@@ -333,16 +419,16 @@ def _ring_primitives(reference, topology, blocks, n_rings):
         x, ct = a[:n_x], a[n_x]
         outs = [jax.ShapeDtypeStruct(y.shape, jnp.float64) for y in x]
         return jax.ffi.ffi_call("fduvlm_normalwash_rings_vjp", outs,
-                                vmap_method="sequential")(*x, jnp.asarray(blocks), ct)
+                                vmap_method="broadcast_all")(*x, jnp.asarray(blocks), ct)
 
     tangent.def_abstract_eval(
-        lambda *a: jax.core.ShapedArray((a[0].shape[0], n_rings), jnp.float64))
+        lambda *a: jax.core.ShapedArray(a[0].shape[:-1] + (n_rings,), jnp.float64))
     transpose.def_abstract_eval(
         lambda *a: [jax.core.ShapedArray(x.shape, jnp.float64) for x in a[:n_x]])
     for prim, fn, many in ((tangent, tangent_fn, False), (transpose, transpose_fn, True)):
         prim.def_impl(_jitted_bind(prim))
         mlir.register_lowering(prim, mlir.lower_fun(fn, multiple_results=many), platform="cpu")
-        batching.primitive_batchers[prim] = _batch_by_map(prim)
+        batching.primitive_batchers[prim] = _batch_in_call(prim)
 
     def ring_reference(*x):
         return rings(reference(*x))
@@ -352,8 +438,8 @@ def _ring_primitives(reference, topology, blocks, n_rings):
     return _PRIMITIVES[key]
 
 
-def _out_shape(kind, p, table):
-    return (p.shape[0], 3) if kind == "velocity" else (p.shape[0], table.shape[1])
+def _out_shape(kind, p, table):  # p[..., c, 3], table[..., 7, S]
+    return p.shape[:-1] + ((3,) if kind == "velocity" else (table.shape[-1],))
 
 
 def _table_arg(kind):
@@ -363,7 +449,7 @@ def _table_arg(kind):
 def _call(kind, *x):
     table = x[_table_arg(kind)]
     out = jax.ShapeDtypeStruct(_out_shape(kind, x[0], table), jnp.float64)
-    return jax.ffi.ffi_call(f"fduvlm_{kind}", out, vmap_method="sequential")(*x)
+    return jax.ffi.ffi_call(f"fduvlm_{kind}", out, vmap_method="broadcast_all")(*x)
 
 
 _KERNELS = {}
@@ -417,7 +503,7 @@ def _primitives(kind, reference):
         prim.def_impl(_jitted_bind(prim))
         mlir.register_lowering(prim, jax.ffi.ffi_lowering(f"fduvlm_{kind}_{target}"),
                                platform="cpu")
-        batching.primitive_batchers[prim] = _batch_by_map(prim)
+        batching.primitive_batchers[prim] = _batch_in_call(prim)
 
     _link(tangent, transpose, n_x, reference)
     _PRIMITIVES[key] = (tangent, transpose)
@@ -431,20 +517,16 @@ def _jitted_bind(prim):
     return impl
 
 
-def _batch_by_map(prim):
-    """vmap rule: one call per member of the batch (``lax.map``), unbatched inputs shared."""
+def _batch_in_call(prim):
+    """vmap rule: the batch axis leads every operand (unbatched ones broadcast to it) and the
+    compiled call runs the members itself (theory eq. 3.8f: leading axes are a batch)."""
 
     def rule(args, dims):  # an unbatched input has dimension None
-        moved = [jnp.moveaxis(a, d, 0) if d is not None else None
-                 for a, d in zip(args, dims, strict=True)]
-
-        def one(xs):
-            it = iter(xs)
-            full = [next(it) if m is not None else a
-                    for a, m in zip(args, moved, strict=True)]
-            return prim.bind(*full)
-
-        out = jax.lax.map(one, [m for m in moved if m is not None])
+        size = next(a.shape[d] for a, d in zip(args, dims, strict=True) if d is not None)
+        full = [jnp.moveaxis(a, d, 0) if d is not None
+                else jnp.broadcast_to(a, (size,) + a.shape)
+                for a, d in zip(args, dims, strict=True)]
+        out = prim.bind(*full)
         if prim.multiple_results:
             return out, [0] * len(out)
         return out, 0

@@ -9,6 +9,10 @@
 //   normalwash_rings(p, n, table, e2, blocks[G,5] (int32)) -> r[c,R]: the grid rings of
 //       eq. 3.3 from a point's per-segment row, kept in a per-thread buffer instead of memory
 //       (GridTopology.rings_from_segments: block = first segment, nr, ns, first ring, stride)
+//   normalwash_rings_fold(p, n, table, e2, blocks, W[nw,K]) -> o[c,K,nte]: those rings folded
+//       over their nw rows, o[i,k,t] = sum_j W[j,k] r[i, j nte + t] (the wake influence, eq. 7.2)
+//   *_jvp, *_vjp: tangents and transposes (eq. 3.5, 3.8a, 3.8d); normalwash_rings_fold_vjp
+//       also gives the weights' cotangent. Leading axes of every operand are a batch (3.8f).
 //
 // table rows: a (3), r0 = b - a (3), l2 = rc^2 |r0|^2 + floor (fduvlm segment_table);
 // e2 = (0.1 rc)^2 + floor per segment (the end smoothing of eq. 3.1a).
@@ -83,12 +87,6 @@ struct Table {
   int64_t n;
 };
 
-inline Table table_of(const ffi::Buffer<ffi::F64>& t) {
-  const double* d = t.typed_data();
-  int64_t s = t.dimensions()[1];
-  return {d, d + s, d + 2 * s, d + 3 * s, d + 4 * s, d + 5 * s, d + 6 * s, s};
-}
-
 // f and c = r1 x r2 of one pair (fduvlm.core.biot_savart._pair, theory eq. 3.1b): two square
 // roots and one division, f = (d1 sb - d2 sa) / (4 pi D sa sb) with sa = |r1|_e, sb = |r2|_e,
 // D = |c|^2 + l2, d1,2 = r0 . r1,2, instead of the three divisions of the 1/sa, 1/sb, 1/D form
@@ -107,6 +105,61 @@ inline Table table_of(const ffi::Buffer<ffi::F64>& t) {
   const double d1 = T.rx[j] * r1x + T.ry[j] * r1y + T.rz[j] * r1z;              \
   const double d2 = T.rx[j] * r2x + T.ry[j] * r2y + T.rz[j] * r2z;              \
   const double f = kFourPiInv * (d1 * sb - d2 * sa) * q;
+
+// A batch of B calls in one (theory eq. 3.8f): the leading axes of the points p[..., c, 3]
+// are B members, each with its own table [7, S] (and strengths, normals, end smoothing, fold
+// weights); every other operand is laid out [B, ...]. XLA's vmap of the call
+// (vmap_method="broadcast_all") gives these shapes. The B * c rows are cut into blocks over
+// the threads as one chunk's rows are.
+struct Batch {
+  int64_t B = -1, c = 0, S = 0;
+};
+
+// B, c, S from p[..., c, 3] and table[..., 7, S] (same leading axes); B = -1 if malformed
+inline Batch batch_of(const ffi::Buffer<ffi::F64>& p, const ffi::Buffer<ffi::F64>& t) {
+  Batch r;
+  const auto pd = p.dimensions();
+  const auto td = t.dimensions();
+  const size_t k = pd.size();
+  if (k < 2 || pd[k - 1] != 3 || td.size() != k || td[k - 2] != 7) return r;
+  int64_t B = 1;
+  for (size_t a = 0; a + 2 < k; ++a) {
+    if (pd[a] != td[a]) return r;
+    B *= pd[a];
+  }
+  r.B = B;
+  r.c = pd[k - 2];
+  r.S = td[k - 1];
+  return r;
+}
+
+inline Table table_at(const ffi::Buffer<ffi::F64>& t, int64_t b, int64_t s) {
+  const double* d = t.typed_data() + b * 7 * s;
+  return {d, d + s, d + 2 * s, d + 3 * s, d + 4 * s, d + 5 * s, d + 6 * s, s};
+}
+
+// body(b, i0, i1): rows [i0, i1) of member b, for the B * c rows cut into blocks
+template <class F>
+void for_batch_rows(ffi::ThreadPool& pool, int64_t B, int64_t c, int64_t S, const F& body) {
+  const int64_t n = B * c;
+  const int nt = threads_for(n * S);
+  for_blocks(
+      pool, n, nt,
+      [&](int, int64_t g0, int64_t g1) {
+        for (int64_t g = g0; g < g1;) {
+          const int64_t b = g / c, e = std::min(g1, (b + 1) * c);
+          body(b, g - b * c, e - b * c);
+          g = e;
+        }
+      },
+      row_blocks(nt, n));
+}
+
+// the block table's G (its last two axes [G, 5]; a batch of equal tables reads the first)
+inline int64_t blocks_of(const ffi::Buffer<ffi::S32>& bk) {
+  const auto d = bk.dimensions();
+  return d.size() >= 2 && d[d.size() - 1] == 5 ? d[d.size() - 2] : -1;
+}
 
 void velocity_rows(const Table T, const double* P, const double* g, const double* e2,
                    double* o, int64_t i0, int64_t i1) {
@@ -130,20 +183,20 @@ void velocity_rows(const Table T, const double* P, const double* g, const double
 ffi::Error velocity_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> table,
                          ffi::Buffer<ffi::F64> gamma, ffi::Buffer<ffi::F64> e2b,
                          ffi::ResultBuffer<ffi::F64> out) {
-  const Table T = table_of(table);
-  const int64_t c = p.dimensions()[0];
-  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
-      gamma.element_count() != static_cast<size_t>(T.n) ||
-      e2b.element_count() != static_cast<size_t>(T.n))
-    return ffi::Error::InvalidArgument("fduvlm velocity: shapes p[c,3], table[7,S], gamma[S]");
+  const Batch bt = batch_of(p, table);
+  if (bt.B < 0 || gamma.element_count() != static_cast<size_t>(bt.B * bt.S) ||
+      e2b.element_count() != static_cast<size_t>(bt.B * bt.S))
+    return ffi::Error::InvalidArgument(
+        "fduvlm velocity: shapes p[...,c,3], table[...,7,S], gamma[...,S], e2[...,S]");
+  const int64_t c = bt.c, S = bt.S;
   const double* P = p.typed_data();
   const double* g = gamma.typed_data();
   const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  const int nt = threads_for(c * T.n);
-  for_blocks(
-      pool, c, nt, [&](int, int64_t i0, int64_t i1) { velocity_rows(T, P, g, e2, o, i0, i1); },
-      row_blocks(nt, c));
+  for_batch_rows(pool, bt.B, c, S, [&](int64_t b, int64_t i0, int64_t i1) {
+    velocity_rows(table_at(table, b, S), P + b * c * 3, g + b * S, e2 + b * S, o + b * c * 3,
+                  i0, i1);
+  });
   return ffi::Error::Success();
 }
 
@@ -164,20 +217,20 @@ void normalwash_rows(const Table T, const double* P, const double* N, const doub
 ffi::Error normalwash_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
                            ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
                            ffi::ResultBuffer<ffi::F64> out) {
-  const Table T = table_of(table);
-  const int64_t c = p.dimensions()[0];
-  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
-      n.element_count() != p.element_count() ||
-      e2b.element_count() != static_cast<size_t>(T.n))
-    return ffi::Error::InvalidArgument("fduvlm normalwash: shapes p[c,3], n[c,3], table[7,S]");
+  const Batch bt = batch_of(p, table);
+  if (bt.B < 0 || n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(bt.B * bt.S))
+    return ffi::Error::InvalidArgument(
+        "fduvlm normalwash: shapes p[...,c,3], n[...,c,3], table[...,7,S], e2[...,S]");
+  const int64_t c = bt.c, S = bt.S;
   const double* P = p.typed_data();
   const double* N = n.typed_data();
   const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  const int nt = threads_for(c * T.n);
-  for_blocks(
-      pool, c, nt, [&](int, int64_t i0, int64_t i1) { normalwash_rows(T, P, N, e2, o, i0, i1); },
-      row_blocks(nt, c));
+  for_batch_rows(pool, bt.B, c, S, [&](int64_t b, int64_t i0, int64_t i1) {
+    normalwash_rows(table_at(table, b, S), P + b * c * 3, N + b * c * 3, e2 + b * S,
+                    o + b * c * S, i0, i1);
+  });
   return ffi::Error::Success();
 }
 
@@ -194,32 +247,67 @@ inline bool blocks_inside(const int32_t* bk, int64_t G, int64_t n_seg, int64_t R
   return true;
 }
 
+// one point's rings r[R] from its per-segment normal wash w[S] (block table bk[G, 5])
+inline void assemble_rings(const double* w, const int32_t* bk, int64_t G, double* r) {
+  for (int64_t g = 0; g < G; ++g) {  // ring = span(k,j) - span(k+1,j) + chord(k,j+1) - chord(k,j)
+    const int64_t first = bk[5 * g], nr = bk[5 * g + 1], ns = bk[5 * g + 2],
+                  o0 = bk[5 * g + 3], stride = bk[5 * g + 4];
+    const double* sp = w + first;
+    const double* ch = w + first + (nr + 1) * ns;
+    for (int64_t k = 0; k < nr; ++k) {
+      const double* s0 = sp + k * ns;
+      const double* s1 = s0 + ns;
+      const double* c0 = ch + k * (ns + 1);
+      double* rk = r + o0 + k * stride;
+#pragma omp simd
+      for (int64_t j = 0; j < ns; ++j) rk[j] = ((s0[j] - s1[j]) + c0[j + 1]) - c0[j];
+    }
+  }
+}
+
+// one point's per-segment normal wash w[S] (eq. 3.1, dotted with the point's normal)
+inline void normalwash_row(const Table& T, const double* P, const double* N, const double* e2,
+                           int64_t i, double* w) {
+  const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
+  const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
+#pragma omp simd
+  for (int64_t j = 0; j < T.n; ++j) {
+    FDUVLM_PAIR(j)
+    w[j] = f * (cx * nx + cy * ny + cz * nz);
+  }
+}
+
 void normalwash_rings_rows(const Table T, const double* P, const double* N,
                            const double* e2, const int32_t* bk, int64_t G, int64_t R,
                            double* o, int64_t i0, int64_t i1) {
   std::vector<double> row(static_cast<size_t>(T.n));
-  double* w = row.data();
   for (int64_t i = i0; i < i1; ++i) {
-    const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
-    const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
+    normalwash_row(T, P, N, e2, i, row.data());
+    assemble_rings(row.data(), bk, G, o + i * R);
+  }
+}
+
+// The rings folded over their rows (theory eq. 3.8f): with R = nw * nte rings (row j, column
+// t at j * nte + t), o[i, k, t] = sum_j W[j, k] r[i, j * nte + t] -- the wake influence
+// folded with the shed-circulation weights (eq. 7.2) without the [c, R] rings in memory.
+void normalwash_rings_fold_rows(const Table T, const double* P, const double* N,
+                                const double* e2, const int32_t* bk, int64_t G, int64_t nw,
+                                int64_t nte, const double* W, int64_t K, double* o, int64_t i0,
+                                int64_t i1) {
+  std::vector<double> row(static_cast<size_t>(T.n));
+  std::vector<double> rr(static_cast<size_t>(nw * nte));
+  for (int64_t i = i0; i < i1; ++i) {
+    normalwash_row(T, P, N, e2, i, row.data());
+    assemble_rings(row.data(), bk, G, rr.data());
+    double* out = o + i * K * nte;
+    std::fill(out, out + K * nte, 0.0);
+    for (int64_t j = 0; j < nw; ++j) {
+      const double* rj = rr.data() + j * nte;
+      for (int64_t k = 0; k < K; ++k) {
+        const double wjk = W[j * K + k];
+        double* ok = out + k * nte;
 #pragma omp simd
-    for (int64_t j = 0; j < T.n; ++j) {
-      FDUVLM_PAIR(j)
-      w[j] = f * (cx * nx + cy * ny + cz * nz);
-    }
-    double* r = o + i * R;
-    for (int64_t g = 0; g < G; ++g) {  // ring = span(k,j) - span(k+1,j) + chord(k,j+1) - chord(k,j)
-      const int64_t first = bk[5 * g], nr = bk[5 * g + 1], ns = bk[5 * g + 2],
-                    o0 = bk[5 * g + 3], stride = bk[5 * g + 4];
-      const double* sp = w + first;
-      const double* ch = w + first + (nr + 1) * ns;
-      for (int64_t k = 0; k < nr; ++k) {
-        const double* s0 = sp + k * ns;
-        const double* s1 = s0 + ns;
-        const double* c0 = ch + k * (ns + 1);
-        double* rk = r + o0 + k * stride;
-#pragma omp simd
-        for (int64_t j = 0; j < ns; ++j) rk[j] = ((s0[j] - s1[j]) + c0[j + 1]) - c0[j];
+        for (int64_t t = 0; t < nte; ++t) ok[t] += wjk * rj[t];
       }
     }
   }
@@ -230,31 +318,66 @@ ffi::Error normalwash_rings_impl(ffi::ThreadPool pool,
                                  ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
                                  ffi::Buffer<ffi::S32> blocks,
                                  ffi::ResultBuffer<ffi::F64> out) {
-  const Table T = table_of(table);
-  const int64_t c = p.dimensions()[0];
+  const Batch bt = batch_of(p, table);
   const auto od = out->dimensions();
-  const int64_t R = od.size() == 2 ? od[1] : -1;
-  const int64_t G = blocks.dimensions().size() == 2 ? blocks.dimensions()[0] : -1;
-  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
-      n.element_count() != p.element_count() ||
-      e2b.element_count() != static_cast<size_t>(T.n) || R < 0 || G < 0 ||
-      blocks.dimensions()[1] != 5)
+  const int64_t G = blocks_of(blocks);
+  const int64_t R = od.size() >= 2 ? od[od.size() - 1] : -1;
+  if (bt.B < 0 || n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(bt.B * bt.S) || R < 0 || G < 0 ||
+      out->element_count() != static_cast<size_t>(bt.B * bt.c * R))
     return ffi::Error::InvalidArgument(
-        "fduvlm normalwash_rings: shapes p[c,3], n[c,3], table[7,S], blocks[G,5]");
+        "fduvlm normalwash_rings: shapes p[...,c,3], n[...,c,3], table[...,7,S], "
+        "blocks[G,5]");
   const int32_t* bk = blocks.typed_data();
-  if (!blocks_inside(bk, G, T.n, R))
+  if (!blocks_inside(bk, G, bt.S, R))
     return ffi::Error::InvalidArgument("fduvlm normalwash_rings: a block outside the "
                                        "segments or the rings");
+  const int64_t c = bt.c, S = bt.S;
   const double* P = p.typed_data();
   const double* N = n.typed_data();
   const double* e2 = e2b.typed_data();
   double* o = out->typed_data();
-  const int nt = threads_for(c * T.n);
-  for_blocks(pool, c, nt,
-             [&](int, int64_t i0, int64_t i1) {
-               normalwash_rings_rows(T, P, N, e2, bk, G, R, o, i0, i1);
-             },
-             row_blocks(nt, c));
+  for_batch_rows(pool, bt.B, c, S, [&](int64_t b, int64_t i0, int64_t i1) {
+    normalwash_rings_rows(table_at(table, b, S), P + b * c * 3, N + b * c * 3, e2 + b * S,
+                          bk, G, R, o + b * c * R, i0, i1);
+  });
+  return ffi::Error::Success();
+}
+
+ffi::Error normalwash_rings_fold_impl(ffi::ThreadPool pool,
+                                      ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+                                      ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
+                                      ffi::Buffer<ffi::S32> blocks, ffi::Buffer<ffi::F64> wts,
+                                      ffi::ResultBuffer<ffi::F64> out) {
+  const Batch bt = batch_of(p, table);
+  const auto od = out->dimensions();
+  const auto wd = wts.dimensions();
+  const int64_t G = blocks_of(blocks);
+  const size_t ko = od.size(), kw = wd.size();
+  if (bt.B < 0 || n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(bt.B * bt.S) || G < 0 || ko < 3 ||
+      kw < 2 || od[ko - 2] != wd[kw - 1] ||
+      wts.element_count() != static_cast<size_t>(bt.B * wd[kw - 2] * wd[kw - 1]) ||
+      out->element_count() != static_cast<size_t>(bt.B * bt.c * od[ko - 2] * od[ko - 1]))
+    return ffi::Error::InvalidArgument(
+        "fduvlm normalwash_rings_fold: shapes p[...,c,3], n[...,c,3], table[...,7,S], "
+        "blocks[G,5], weights[...,nw,K], out[...,c,K,nte]");
+  const int64_t nw = wd[kw - 2], K = wd[kw - 1], nte = od[ko - 1];
+  const int32_t* bk = blocks.typed_data();
+  if (!blocks_inside(bk, G, bt.S, nw * nte))
+    return ffi::Error::InvalidArgument("fduvlm normalwash_rings_fold: a block outside the "
+                                       "segments or the rings");
+  const int64_t c = bt.c, S = bt.S;
+  const double* P = p.typed_data();
+  const double* N = n.typed_data();
+  const double* e2 = e2b.typed_data();
+  const double* W = wts.typed_data();
+  double* o = out->typed_data();
+  for_batch_rows(pool, bt.B, c, S, [&](int64_t b, int64_t i0, int64_t i1) {
+    normalwash_rings_fold_rows(table_at(table, b, S), P + b * c * 3, N + b * c * 3,
+                               e2 + b * S, bk, G, nw, nte, W + b * nw * K, K,
+                               o + b * c * K * nte, i0, i1);
+  });
   return ffi::Error::Success();
 }
 
@@ -356,17 +479,22 @@ ffi::Error velocity_jvp_impl(ffi::ThreadPool pool,
                              ffi::Buffer<ffi::F64> dpb, ffi::Buffer<ffi::F64> dtable,
                              ffi::Buffer<ffi::F64> dgamma, ffi::Buffer<ffi::F64> de2b,
                              ffi::ResultBuffer<ffi::F64> out) {
-  const Table T = table_of(table), dT = table_of(dtable);
-  const int64_t c = p.dimensions()[0];
+  const Batch bt = batch_of(p, table);
+  const size_t BS = static_cast<size_t>(bt.B * bt.S);
+  if (bt.B < 0 || dpb.element_count() != p.element_count() ||
+      dtable.element_count() != table.element_count() || gamma.element_count() != BS ||
+      dgamma.element_count() != BS || e2b.element_count() != BS || de2b.element_count() != BS)
+    return ffi::Error::InvalidArgument("fduvlm velocity_jvp: shapes p[...,c,3], "
+                                       "table[...,7,S], gamma, e2 [...,S] and their tangents");
+  const int64_t c = bt.c, S = bt.S;
   const double *P = p.typed_data(), *dP = dpb.typed_data(), *g = gamma.typed_data(),
                *dg = dgamma.typed_data(), *e2 = e2b.typed_data(), *de2 = de2b.typed_data();
   double* o = out->typed_data();
-  const int nt = threads_for(c * T.n);
-  for_blocks(pool, c, nt,
-             [&](int, int64_t i0, int64_t i1) {
-               velocity_jvp_rows(T, dT, P, dP, g, dg, e2, de2, o, i0, i1);
-             },
-             row_blocks(nt, c));
+  for_batch_rows(pool, bt.B, c, S, [&](int64_t b, int64_t i0, int64_t i1) {
+    velocity_jvp_rows(table_at(table, b, S), table_at(dtable, b, S), P + b * c * 3,
+                      dP + b * c * 3, g + b * S, dg + b * S, e2 + b * S, de2 + b * S,
+                      o + b * c * 3, i0, i1);
+  });
   return ffi::Error::Success();
 }
 
@@ -426,19 +554,29 @@ ffi::Error velocity_vjp_impl(ffi::ThreadPool pool,
                              ffi::Buffer<ffi::F64> vbar, ffi::ResultBuffer<ffi::F64> pbar,
                              ffi::ResultBuffer<ffi::F64> tbar, ffi::ResultBuffer<ffi::F64> gbar,
                              ffi::ResultBuffer<ffi::F64> e2bar) {
-  const Table T = table_of(table);
-  const int64_t c = p.dimensions()[0];
-  const double *P = p.typed_data(), *g = gamma.typed_data(), *e2 = e2b.typed_data(),
-               *V = vbar.typed_data();
-  double* pb = pbar->typed_data();
-  const int nt = threads_for(c * T.n);
-  std::vector<double> acc(static_cast<size_t>(nt) * 9 * T.n, 0.0);
-  for_blocks(pool, c, nt,
-             [&](int k, int64_t i0, int64_t i1) {
-               const Acc A = acc_of(acc.data() + static_cast<size_t>(k) * 9 * T.n, T.n);
-               velocity_vjp_rows(T, P, g, e2, V, A, pb, i0, i1);
-             });
-  reduce_acc(acc, nt, T.n, tbar->typed_data(), gbar->typed_data(), e2bar->typed_data());
+  const Batch bt = batch_of(p, table);
+  const size_t BS = static_cast<size_t>(bt.B * bt.S);
+  if (bt.B < 0 || vbar.element_count() != p.element_count() || gamma.element_count() != BS ||
+      e2b.element_count() != BS)
+    return ffi::Error::InvalidArgument("fduvlm velocity_vjp: shapes p[...,c,3], "
+                                       "table[...,7,S], gamma, e2 [...,S], vbar[...,c,3]");
+  const int64_t c = bt.c, S = bt.S;
+  const int nt = threads_for(c * S);
+  std::vector<double> acc(static_cast<size_t>(nt) * 9 * S);
+  for (int64_t b = 0; b < bt.B; ++b) {  // each member on every thread, one after the other
+    const Table T = table_at(table, b, S);
+    const double *P = p.typed_data() + b * c * 3, *g = gamma.typed_data() + b * S,
+                 *e2 = e2b.typed_data() + b * S, *V = vbar.typed_data() + b * c * 3;
+    double* pb = pbar->typed_data() + b * c * 3;
+    std::fill(acc.begin(), acc.end(), 0.0);
+    for_blocks(pool, c, nt,
+               [&](int k, int64_t i0, int64_t i1) {
+                 const Acc A = acc_of(acc.data() + static_cast<size_t>(k) * 9 * S, S);
+                 velocity_vjp_rows(T, P, g, e2, V, A, pb, i0, i1);
+               });
+    reduce_acc(acc, nt, S, tbar->typed_data() + b * 7 * S, gbar->typed_data() + b * S,
+               e2bar->typed_data() + b * S);
+  }
   return ffi::Error::Success();
 }
 
@@ -468,17 +606,23 @@ ffi::Error normalwash_jvp_impl(ffi::ThreadPool pool,
                                ffi::Buffer<ffi::F64> dpb, ffi::Buffer<ffi::F64> dnb,
                                ffi::Buffer<ffi::F64> dtable, ffi::Buffer<ffi::F64> de2b,
                                ffi::ResultBuffer<ffi::F64> out) {
-  const Table T = table_of(table), dT = table_of(dtable);
-  const int64_t c = p.dimensions()[0];
+  const Batch bt = batch_of(p, table);
+  const size_t BS = static_cast<size_t>(bt.B * bt.S);
+  if (bt.B < 0 || n.element_count() != p.element_count() ||
+      dpb.element_count() != p.element_count() || dnb.element_count() != p.element_count() ||
+      dtable.element_count() != table.element_count() || e2b.element_count() != BS ||
+      de2b.element_count() != BS)
+    return ffi::Error::InvalidArgument("fduvlm normalwash_jvp: shapes p, n [...,c,3], "
+                                       "table[...,7,S], e2[...,S] and their tangents");
+  const int64_t c = bt.c, S = bt.S;
   const double *P = p.typed_data(), *N = n.typed_data(), *dP = dpb.typed_data(),
                *dN = dnb.typed_data(), *e2 = e2b.typed_data(), *de2 = de2b.typed_data();
   double* o = out->typed_data();
-  const int nt = threads_for(c * T.n);
-  for_blocks(pool, c, nt,
-             [&](int, int64_t i0, int64_t i1) {
-               normalwash_jvp_rows(T, dT, P, N, dP, dN, e2, de2, o, i0, i1);
-             },
-             row_blocks(nt, c));
+  for_batch_rows(pool, bt.B, c, S, [&](int64_t b, int64_t i0, int64_t i1) {
+    normalwash_jvp_rows(table_at(table, b, S), table_at(dtable, b, S), P + b * c * 3,
+                        N + b * c * 3, dP + b * c * 3, dN + b * c * 3, e2 + b * S,
+                        de2 + b * S, o + b * c * S, i0, i1);
+  });
   return ffi::Error::Success();
 }
 
@@ -487,9 +631,12 @@ ffi::Error normalwash_jvp_impl(ffi::ThreadPool pool,
 // tables are taken by value, as in every other pair loop: taken by reference (const Table&,
 // const MTable&) GCC 12 vectorised this loop but ran it 5x slower (10.2 against 2.1 ms for
 // 64 points x 3,184 segments, one thread; 21x the forward pass instead of 4.3x).
+// kKeep: also write the point's primal per-segment normal wash f (c . n) into keep[S] (the
+// fold's transpose, eq. 3.8f, contracts its rings with the cotangent).
+template <bool kKeep = false>
 void normalwash_vjp_point(const Table T, const double* e2, const double* P,
                           const double* N, const double* wb, const MTable bT,
-                          double* be2, double* pb, double* nb) {
+                          double* be2, double* pb, double* nb, double* keep = nullptr) {
   const double px = P[0], py = P[1], pz = P[2];
   const double nx = N[0], ny = N[1], nz = N[2];
   double qx = 0.0, qy = 0.0, qz = 0.0, mx = 0.0, my = 0.0, mz = 0.0;
@@ -500,7 +647,9 @@ void normalwash_vjp_point(const Table T, const double* e2, const double* P,
     mx += wf * cx;
     my += wf * cy;
     mz += wf * cz;
-    const double fb = wb[j] * (cx * nx + cy * ny + cz * nz);
+    const double cn = cx * nx + cy * ny + cz * nz;
+    if constexpr (kKeep) keep[j] = f * cn;
+    const double fb = wb[j] * cn;
     const double cbx = wf * nx, cby = wf * ny, cbz = wf * nz;
     FDUVLM_BACK(j)
   }
@@ -538,11 +687,21 @@ ffi::Error normalwash_vjp_impl(ffi::ThreadPool pool,
                                ffi::Buffer<ffi::F64> wbar, ffi::ResultBuffer<ffi::F64> pbar,
                                ffi::ResultBuffer<ffi::F64> nbar, ffi::ResultBuffer<ffi::F64> tbar,
                                ffi::ResultBuffer<ffi::F64> e2bar) {
-  const Table T = table_of(table);
-  const double* W = wbar.typed_data();
-  normalwash_transpose(pool, T, e2b.typed_data(), p.typed_data(), n.typed_data(), p.dimensions()[0],
-                       [&](int64_t i, double*) { return W + i * T.n; }, pbar->typed_data(),
-                       nbar->typed_data(), tbar->typed_data(), e2bar->typed_data());
+  const Batch bt = batch_of(p, table);
+  if (bt.B < 0 || n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(bt.B * bt.S) ||
+      wbar.element_count() != static_cast<size_t>(bt.B * bt.c * bt.S))
+    return ffi::Error::InvalidArgument("fduvlm normalwash_vjp: shapes p, n [...,c,3], "
+                                       "table[...,7,S], e2[...,S], wbar[...,c,S]");
+  const int64_t c = bt.c, S = bt.S;
+  for (int64_t b = 0; b < bt.B; ++b) {  // each member on every thread, one after the other
+    const double* W = wbar.typed_data() + b * c * S;
+    normalwash_transpose(pool, table_at(table, b, S), e2b.typed_data() + b * S,
+                         p.typed_data() + b * c * 3, n.typed_data() + b * c * 3, c,
+                         [&](int64_t i, double*) { return W + i * S; },
+                         pbar->typed_data() + b * c * 3, nbar->typed_data() + b * c * 3,
+                         tbar->typed_data() + b * 7 * S, e2bar->typed_data() + b * S);
+  }
   return ffi::Error::Success();
 }
 
@@ -582,30 +741,127 @@ ffi::Error normalwash_rings_vjp_impl(ffi::ThreadPool pool,
                                      ffi::ResultBuffer<ffi::F64> nbar,
                                      ffi::ResultBuffer<ffi::F64> tbar,
                                      ffi::ResultBuffer<ffi::F64> e2bar) {
-  const Table T = table_of(table);
-  const int64_t c = p.dimensions()[0];
+  const Batch bt = batch_of(p, table);
   const auto rd = rbar.dimensions();
-  const int64_t R = rd.size() == 2 ? rd[1] : -1;
-  const int64_t G = blocks.dimensions().size() == 2 ? blocks.dimensions()[0] : -1;
-  if (p.dimensions().size() != 2 || p.dimensions()[1] != 3 ||
-      n.element_count() != p.element_count() ||
-      e2b.element_count() != static_cast<size_t>(T.n) || R < 0 || G < 0 || rd[0] != c ||
-      blocks.dimensions()[1] != 5)
+  const int64_t R = rd.size() >= 2 ? rd[rd.size() - 1] : -1;
+  const int64_t G = blocks_of(blocks);
+  if (bt.B < 0 || n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(bt.B * bt.S) || R < 0 || G < 0 ||
+      rbar.element_count() != static_cast<size_t>(bt.B * bt.c * R))
     return ffi::Error::InvalidArgument(
-        "fduvlm normalwash_rings_vjp: shapes p[c,3], n[c,3], table[7,S], blocks[G,5], "
-        "rbar[c,R]");
+        "fduvlm normalwash_rings_vjp: shapes p, n [...,c,3], table[...,7,S], e2[...,S], "
+        "blocks[G,5], rbar[...,c,R]");
   const int32_t* bk = blocks.typed_data();
-  if (!blocks_inside(bk, G, T.n, R))
+  if (!blocks_inside(bk, G, bt.S, R))
     return ffi::Error::InvalidArgument("fduvlm normalwash_rings_vjp: a block outside the "
                                        "segments or the rings");
-  const double* Rb = rbar.typed_data();
-  normalwash_transpose(pool, T, e2b.typed_data(), p.typed_data(), n.typed_data(), c,
-                       [&](int64_t i, double* w) {
-                         spread_rings(bk, G, Rb + i * R, w, T.n);
-                         return static_cast<const double*>(w);
-                       },
-                       pbar->typed_data(), nbar->typed_data(), tbar->typed_data(),
-                       e2bar->typed_data());
+  const int64_t c = bt.c, S = bt.S;
+  for (int64_t b = 0; b < bt.B; ++b) {  // each member on every thread, one after the other
+    const double* Rb = rbar.typed_data() + b * c * R;
+    normalwash_transpose(pool, table_at(table, b, S), e2b.typed_data() + b * S,
+                         p.typed_data() + b * c * 3, n.typed_data() + b * c * 3, c,
+                         [&](int64_t i, double* w) {
+                           spread_rings(bk, G, Rb + i * R, w, S);
+                           return static_cast<const double*>(w);
+                         },
+                         pbar->typed_data() + b * c * 3, nbar->typed_data() + b * c * 3,
+                         tbar->typed_data() + b * 7 * S, e2bar->typed_data() + b * S);
+  }
+  return ffi::Error::Success();
+}
+
+// The transpose of normalwash_rings_fold for one batch member (theory eq. 3.8f): each
+// point's folded cotangent ob[i, K, nte] is unfolded onto its rings, rbar[j, t] = sum_k
+// W[j, k] ob[i, k, t], spread onto its segments and taken through the normal wash's transpose,
+// which also keeps the point's primal per-segment row; the rings r of that row then give the
+// weights' cotangent, Wbar[j, k] += sum_t r[j, t] ob[i, k, t]. Nothing of size [c, R] or
+// [c, S] goes to memory.
+void normalwash_rings_fold_transpose(ffi::ThreadPool& pool, const Table T, const double* e2,
+                                     const double* P, const double* N, int64_t c,
+                                     const int32_t* bk, int64_t G, int64_t nw, int64_t nte,
+                                     const double* W, int64_t K, const double* Ob, double* pb,
+                                     double* nb, double* tbar, double* e2bar, double* Wb) {
+  const int64_t S = T.n, R = nw * nte, WK = nw * K;
+  const int nt = threads_for(c * S);
+  std::vector<double> acc(static_cast<size_t>(nt) * 9 * S, 0.0);
+  std::vector<double> wacc(static_cast<size_t>(nt) * WK, 0.0);
+  for_blocks(pool, c, nt, [&](int k, int64_t i0, int64_t i1) {
+    const Acc A = acc_of(acc.data() + static_cast<size_t>(k) * 9 * S, S);
+    double* wa = wacc.data() + static_cast<size_t>(k) * WK;
+    std::vector<double> wbar(static_cast<size_t>(S)), keep(static_cast<size_t>(S));
+    std::vector<double> rb(static_cast<size_t>(R)), r(static_cast<size_t>(R));
+    for (int64_t i = i0; i < i1; ++i) {
+      const double* ob = Ob + i * K * nte;
+      for (int64_t j = 0; j < nw; ++j) {
+        double* rj = rb.data() + j * nte;
+        std::fill(rj, rj + nte, 0.0);
+        for (int64_t q = 0; q < K; ++q) {
+          const double wjq = W[j * K + q];
+          const double* oq = ob + q * nte;
+#pragma omp simd
+          for (int64_t t = 0; t < nte; ++t) rj[t] += wjq * oq[t];
+        }
+      }
+      spread_rings(bk, G, rb.data(), wbar.data(), S);
+      normalwash_vjp_point<true>(T, e2, P + 3 * i, N + 3 * i, wbar.data(), A.bT, A.be2,
+                                 pb + 3 * i, nb + 3 * i, keep.data());
+      assemble_rings(keep.data(), bk, G, r.data());
+      for (int64_t j = 0; j < nw; ++j) {
+        const double* rj = r.data() + j * nte;
+        for (int64_t q = 0; q < K; ++q) {
+          const double* oq = ob + q * nte;
+          double v = 0.0;
+#pragma omp simd reduction(+ : v)
+          for (int64_t t = 0; t < nte; ++t) v += rj[t] * oq[t];
+          wa[j * K + q] += v;
+        }
+      }
+    }
+  });
+  reduce_acc(acc, nt, S, tbar, nullptr, e2bar);
+  for (int64_t q = 0; q < WK; ++q) {
+    double v = 0.0;
+    for (int t = 0; t < nt; ++t) v += wacc[static_cast<size_t>(t) * WK + q];
+    Wb[q] = v;
+  }
+}
+
+ffi::Error normalwash_rings_fold_vjp_impl(ffi::ThreadPool pool,
+                                          ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
+                                          ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
+                                          ffi::Buffer<ffi::F64> wts,
+                                          ffi::Buffer<ffi::S32> blocks, ffi::Buffer<ffi::F64> obar,
+                                          ffi::ResultBuffer<ffi::F64> pbar,
+                                          ffi::ResultBuffer<ffi::F64> nbar,
+                                          ffi::ResultBuffer<ffi::F64> tbar,
+                                          ffi::ResultBuffer<ffi::F64> e2bar,
+                                          ffi::ResultBuffer<ffi::F64> wbar) {
+  const Batch bt = batch_of(p, table);
+  const auto od = obar.dimensions();
+  const auto wd = wts.dimensions();
+  const int64_t G = blocks_of(blocks);
+  const size_t ko = od.size(), kw = wd.size();
+  if (bt.B < 0 || n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(bt.B * bt.S) || G < 0 || ko < 3 ||
+      kw < 2 || od[ko - 2] != wd[kw - 1] ||
+      wts.element_count() != static_cast<size_t>(bt.B * wd[kw - 2] * wd[kw - 1]) ||
+      obar.element_count() != static_cast<size_t>(bt.B * bt.c * od[ko - 2] * od[ko - 1]))
+    return ffi::Error::InvalidArgument(
+        "fduvlm normalwash_rings_fold_vjp: shapes p, n [...,c,3], table[...,7,S], "
+        "e2[...,S], weights[...,nw,K], blocks[G,5], obar[...,c,K,nte]");
+  const int64_t nw = wd[kw - 2], K = wd[kw - 1], nte = od[ko - 1];
+  const int32_t* bk = blocks.typed_data();
+  if (!blocks_inside(bk, G, bt.S, nw * nte))
+    return ffi::Error::InvalidArgument("fduvlm normalwash_rings_fold_vjp: a block outside the "
+                                       "segments or the rings");
+  const int64_t c = bt.c, S = bt.S;
+  for (int64_t b = 0; b < bt.B; ++b)  // each member on every thread, one after the other
+    normalwash_rings_fold_transpose(
+        pool, table_at(table, b, S), e2b.typed_data() + b * S, p.typed_data() + b * c * 3,
+        n.typed_data() + b * c * 3, c, bk, G, nw, nte, wts.typed_data() + b * nw * K, K,
+        obar.typed_data() + b * c * K * nte, pbar->typed_data() + b * c * 3,
+        nbar->typed_data() + b * c * 3, tbar->typed_data() + b * 7 * S,
+        e2bar->typed_data() + b * S, wbar->typed_data() + b * nw * K);
   return ffi::Error::Success();
 }
 
@@ -670,6 +926,14 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings, normalwash_rings_impl,
                                   .Arg<ffi::Buffer<ffi::S32>>()
                                   .Ret<B>());
 
+XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings_fold, normalwash_rings_fold_impl,
+                              ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
+                                  .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
+                                  .Arg<B>()
+                                  .Ret<B>());
+
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings_vjp, normalwash_rings_vjp_impl,
                               ffi::Ffi::Bind()
                                   .Ctx<ffi::ThreadPool>()
@@ -677,6 +941,14 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings_vjp, normalwash_rings_vjp_
                                   .Arg<ffi::Buffer<ffi::S32>>()
                                   .Arg<B>()
                                   .Ret<B>().Ret<B>().Ret<B>().Ret<B>());
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_rings_fold_vjp, normalwash_rings_fold_vjp_impl,
+                              ffi::Ffi::Bind()
+                                  .Ctx<ffi::ThreadPool>()
+                                  .Arg<B>().Arg<B>().Arg<B>().Arg<B>().Arg<B>()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
+                                  .Arg<B>()
+                                  .Ret<B>().Ret<B>().Ret<B>().Ret<B>().Ret<B>());
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_velocity_jvp, velocity_jvp_impl,
                               ffi::Ffi::Bind()

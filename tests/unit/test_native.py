@@ -251,6 +251,45 @@ def test_native_fold_in_the_call_equals_the_jax_fold_with_its_derivatives(q):
 
 
 @needs_native
+@pytest.mark.parametrize("per_segment_core", [False, True])
+def test_native_segment_table_equals_the_jax_table_with_its_derivatives(per_segment_core):
+    """The compiled segment table (theory eq. 3.8g) of a batch of instances equals the JAX
+    table bit for bit; its jvp and vjp in the ends and the core (scalar or one a segment)
+    equal the JAX ones to 1e-15; a Hessian-vector product through it (the table's l2 is
+    quadratic) to 1e-14; vmap runs."""
+    rng = np.random.default_rng(2)
+    a = jnp.asarray(rng.normal(size=(3, 40, 3)))
+    b = a + 0.3 * jnp.asarray(rng.normal(size=a.shape))
+    rc2 = jnp.asarray(rng.uniform(1e-6, 1e-2, 40)) if per_segment_core else jnp.asarray(1e-4)
+
+    def fused(a_, b_, r_):
+        return native.segment_table(a_, b_, r_, bs.segment_table)
+
+    x = (a, b, rc2)
+    t_n, t_x = jax.jit(fused)(*x), bs.segment_table(*x)
+    assert t_n.shape == (3, 7, 40) and bool(jnp.array_equal(t_n, t_x))
+
+    def rel(u, v):
+        return float(jnp.max(jnp.abs(u - v)) / max(float(jnp.max(jnp.abs(v))), 1e-300))
+
+    dx = tuple(jnp.asarray(rng.normal(size=y.shape)) for y in x)
+    assert rel(jax.jit(lambda *d: jax.jvp(fused, x, d)[1])(*dx),
+               jax.jvp(bs.segment_table, x, dx)[1]) < 1e-15
+    ct = jnp.asarray(rng.normal(size=t_x.shape))
+    for u, v in zip(jax.jit(lambda c: jax.vjp(fused, *x)[1](c))(ct),
+                    jax.vjp(bs.segment_table, *x)[1](ct), strict=True):
+        assert rel(u, v) < 1e-15
+
+    def hvp(fn):
+        g = jax.grad(lambda b_: jnp.sum(jnp.sin(fn(a, b_, rc2))))
+        return jax.jvp(g, (b,), (dx[1],))[1]
+
+    assert rel(jax.jit(lambda: hvp(fused))(), hvp(bs.segment_table)) < 1e-14
+    many = jax.jit(jax.vmap(lambda s_: fused(a * s_, b, rc2)))(jnp.array([1.0, 1.1]))
+    assert bool(jnp.array_equal(many[1], bs.segment_table(a * 1.1, b, rc2)))
+
+
+@needs_native
 def test_native_batched_calls_equal_one_call_per_member():
     """A batch of chunks (vmap over instances, one compiled call for all, theory eq. 3.8f)
     gives each member what its own call gives - every kernel, its tangent and its transpose
@@ -278,23 +317,36 @@ def test_native_batched_calls_equal_one_call_per_member():
     }
     xs = (P, N, T, E, G, W)
     for name, fn in kernels.items():
-        out = jax.jit(jax.vmap(fn))(*xs)
-        one = [jax.jit(fn)(*(x[b] for x in xs)) for b in range(B)]
-        for b in range(B):
-            assert bool(jnp.array_equal(out[b], one[b])), name
-        dxs = tuple(jnp.asarray(rng.normal(size=x.shape)) for x in xs)
-        tb = jax.jit(jax.vmap(lambda *a: jax.jvp(fn, a[:6], a[6:])[1]))(*xs, *dxs)
-        ct = jnp.asarray(rng.normal(size=out.shape))
-        vb = jax.jit(jax.vmap(lambda c, *a: jax.vjp(fn, *a)[1](c)))(ct, *xs)
-        for b in range(B):
-            x_b = tuple(x[b] for x in xs)
-            t1 = jax.jit(lambda *a: jax.jvp(fn, a[:6], a[6:])[1])(*x_b, *(d[b] for d in dxs))
-            scale_t = float(jnp.max(jnp.abs(t1)))
-            assert float(jnp.max(jnp.abs(tb[b] - t1))) <= 1e-15 * scale_t, name
-            v1 = jax.jit(lambda c, *a: jax.vjp(fn, *a)[1](c))(ct[b], *x_b)
-            for u, v in zip((y[b] for y in vb), v1, strict=True):
-                assert float(jnp.max(jnp.abs(u - v))) <= 1e-15 * max(
-                    float(jnp.max(jnp.abs(v))), 1e-300), name
+        _batch_equals_members(name, fn, xs, rng)
+
+
+def _batch_equals_members(name, fn, xs, rng):
+    """One kernel of the batch test: values, tangents and transposes of the batch against one
+    call per member."""
+    B = xs[0].shape[0]
+
+    def tangent(*a):
+        return jax.jvp(fn, a[:6], a[6:])[1]
+
+    def cotangent(c, *a):
+        return jax.vjp(fn, *a)[1](c)
+
+    out = jax.jit(jax.vmap(fn))(*xs)
+    one = [jax.jit(fn)(*(x[b] for x in xs)) for b in range(B)]
+    for b in range(B):
+        assert bool(jnp.array_equal(out[b], one[b])), name
+    dxs = tuple(jnp.asarray(rng.normal(size=x.shape)) for x in xs)
+    tb = jax.jit(jax.vmap(tangent))(*xs, *dxs)
+    ct = jnp.asarray(rng.normal(size=out.shape))
+    vb = jax.jit(jax.vmap(cotangent))(ct, *xs)
+    for b in range(B):
+        x_b = tuple(x[b] for x in xs)
+        t1 = jax.jit(tangent)(*x_b, *(d[b] for d in dxs))
+        assert float(jnp.max(jnp.abs(tb[b] - t1))) <= 1e-15 * float(jnp.max(jnp.abs(t1))), name
+        v1 = jax.jit(cotangent)(ct[b], *x_b)
+        for u, v in zip((y[b] for y in vb), v1, strict=True):
+            assert float(jnp.max(jnp.abs(u - v))) <= 1e-15 * max(
+                float(jnp.max(jnp.abs(v))), 1e-300), name
 
 
 @needs_native

@@ -117,10 +117,19 @@ def _components_jvp(primals, tangents):
 
 
 def segment_table(a, b, rc2):
-    """Per-segment constants ``[7, S]``: a (3), r0 = b - a (3), ``rc^2 |r0|^2 + floor``."""
+    """Per-segment constants ``[..., 7, S]`` of ends ``a, b [..., S, 3]``: a (3), r0 = b - a
+    (3), ``rc^2 |r0|^2 + floor`` (``rc2`` a scalar or ``[..., S]``)."""
     r0 = b - a
     l2 = rc2 * dot3(r0, r0) + _TINY4
-    return jnp.stack([a[:, 0], a[:, 1], a[:, 2], r0[:, 0], r0[:, 1], r0[:, 2], l2])
+    return jnp.stack([a[..., 0], a[..., 1], a[..., 2], r0[..., 0], r0[..., 1], r0[..., 2], l2],
+                     -2)
+
+
+def _tables(a, b, rc2, use_native):
+    """:func:`segment_table` of every instance, compiled where the kernels are (eq. 3.8g)."""
+    if use_native:
+        return native.segment_table(a, b, rc2, segment_table)
+    return segment_table(a, b, rc2)
 
 
 PRECISIONS = ("float64", "float32")  # the kernel's arithmetic (eq. 3.6); the solve is float64
@@ -280,8 +289,8 @@ def induced_velocity(points, a, b, gamma, rc2, budget: int = DEFAULT_BUDGET, dev
     arithmetic, :data:`PRECISIONS` (eq. 3.6).
     """
     single, points, (a, b, gamma) = _batched(points, a, b, gamma)
-    table = jax.vmap(lambda a_, b_: segment_table(a_, b_, rc2))(a, b)
     use_native = _native_kernel(precision)
+    table = _tables(a, b, rc2, use_native)
 
     def chunk(pts, inst):
         (p,), (tab, g) = pts, inst
@@ -329,8 +338,8 @@ def ring_normalwash(points, normals, a, b, rc2, rings, fold=None,
     """
     single, points, (normals, a, b) = _batched(points, normals, a, b)
     fold_args = () if fold is None else (fold[None] if single else fold,)
-    table = jax.vmap(lambda a_, b_: segment_table(a_, b_, rc2))(a, b)
     use_native = _native_kernel(precision)
+    table = _tables(a, b, rc2, use_native)
     grid = getattr(rings, "__self__", None)  # a GridTopology's rings_from_segments
     fused = (use_native and getattr(rings, "__name__", "") == "rings_from_segments"
              and bool(getattr(grid, "blocks", ())))

@@ -51,7 +51,7 @@ TARGETS = ("fduvlm_velocity", "fduvlm_normalwash", "fduvlm_velocity_jvp",
            "fduvlm_velocity_vjp", "fduvlm_normalwash_jvp", "fduvlm_normalwash_vjp",
            "fduvlm_normalwash_rings", "fduvlm_normalwash_rings_vjp",
            "fduvlm_normalwash_rings_fold", "fduvlm_normalwash_rings_fold_vjp",
-           "fduvlm_permutation")
+           "fduvlm_segment_table", "fduvlm_segment_table_vjp", "fduvlm_permutation")
 OFF = ("0", "off", "false", "no", "none")
 
 _state = {"tried": False, "lib": None, "why": "not loaded yet", "path": None, "forced": None}
@@ -208,6 +208,68 @@ def permutation(pivots, m):
     pivots = jnp.asarray(pivots, jnp.int32)
     out = jax.ShapeDtypeStruct(pivots.shape[:-1] + (m,), jnp.int32)
     return jax.ffi.ffi_call("fduvlm_permutation", out, vmap_method="broadcast_all")(pivots)
+
+
+def segment_table(a, b, rc2, reference):
+    """The kernels' segment table ``[..., 7, S]`` (a, r0 = b - a, ``rc2 |r0|^2 + floor``) from
+    the ends ``a, b [..., S, 3]`` and ``rc2`` (scalar or ``[..., S]``), compiled (theory eq.
+    3.8g): one pass that writes the component-major rows, where XLA transposed ``[..., S,
+    3]`` to ``[..., 7, S]`` (and back for the cotangents). ``reference(a, b, rc2)`` is the JAX
+    table (its tangent, and the second derivatives)."""
+    if _load() is None:
+        raise RuntimeError(f"the native kernel is not available: {_state['why']}")
+    rc2 = jnp.broadcast_to(jnp.asarray(rc2, jnp.float64), a.shape[:-1])
+    tangent, _ = _table_primitives(reference)
+
+    @jax.custom_jvp
+    def k(a, b, rc2):
+        return _table_call(a, b, rc2)
+
+    @k.defjvp
+    def k_jvp(x, dx):
+        return k(*x), tangent.bind(*x, *dx)
+
+    return k(a.astype(jnp.float64), b.astype(jnp.float64), rc2)
+
+
+def _table_call(a, b, rc2):
+    out = jax.ShapeDtypeStruct(a.shape[:-2] + (7, a.shape[-2]), jnp.float64)
+    return jax.ffi.ffi_call("fduvlm_segment_table", out, vmap_method="broadcast_all")(a, b, rc2)
+
+
+def _table_primitives(reference):
+    """Tangent (the JAX table's, linear) and compiled transpose (``fduvlm_segment_table_vjp``)
+    of :func:`segment_table`."""
+    key = ("segment_table", reference)
+    if key in _PRIMITIVES:
+        return _PRIMITIVES[key]
+    from jax.extend.core import Primitive
+    from jax.interpreters import batching, mlir
+
+    n_x = 3
+    tangent = Primitive("fduvlm_segment_table_tangent")
+    transpose = Primitive("fduvlm_segment_table_transpose")
+    transpose.multiple_results = True
+
+    def tangent_fn(*a):
+        return jax.jvp(reference, a[:n_x], a[n_x:])[1]
+
+    def transpose_fn(*a):
+        outs = [jax.ShapeDtypeStruct(y.shape, jnp.float64) for y in a[:n_x]]
+        return jax.ffi.ffi_call("fduvlm_segment_table_vjp", outs,
+                                vmap_method="broadcast_all")(*a)
+
+    tangent.def_abstract_eval(lambda *a: jax.core.ShapedArray(
+        a[0].shape[:-2] + (7, a[0].shape[-2]), jnp.float64))
+    transpose.def_abstract_eval(
+        lambda *a: [jax.core.ShapedArray(x.shape, jnp.float64) for x in a[:n_x]])
+    for prim, fn, many in ((tangent, tangent_fn, False), (transpose, transpose_fn, True)):
+        prim.def_impl(_jitted_bind(prim))
+        mlir.register_lowering(prim, mlir.lower_fun(fn, multiple_results=many), platform="cpu")
+        batching.primitive_batchers[prim] = _batch_in_call(prim)
+    _link(tangent, transpose, n_x, reference)
+    _PRIMITIVES[key] = (tangent, transpose)
+    return _PRIMITIVES[key]
 
 
 # --- the chunk kernels ---------------------------------------------------------------------

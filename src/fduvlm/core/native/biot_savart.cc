@@ -865,6 +865,85 @@ ffi::Error normalwash_rings_fold_vjp_impl(ffi::ThreadPool pool,
   return ffi::Error::Success();
 }
 
+// The segment table of fduvlm.core.biot_savart.segment_table (theory eq. 3.8g): from the
+// segment ends a, b [..., S, 3] and the core radius squared rc2 [..., S], table [..., 7, S]
+// = a (3 rows), r0 = b - a (3 rows), l2 = rc2 |r0|^2 + 1e-60, each row contiguous -- the
+// component-major layout the kernels read, written in one pass instead of XLA's transposes.
+ffi::Error segment_table_impl(ffi::Buffer<ffi::F64> a, ffi::Buffer<ffi::F64> b,
+                              ffi::Buffer<ffi::F64> rc2, ffi::ResultBuffer<ffi::F64> out) {
+  const auto ad = a.dimensions();
+  const size_t k = ad.size();
+  if (k < 2 || ad[k - 1] != 3 || b.element_count() != a.element_count())
+    return ffi::Error::InvalidArgument("fduvlm segment_table: shapes a, b [..., S, 3]");
+  const int64_t S = ad[k - 2];
+  const int64_t B = S ? static_cast<int64_t>(a.element_count()) / (3 * S) : 0;
+  if (rc2.element_count() != static_cast<size_t>(B * S) ||
+      out->element_count() != static_cast<size_t>(B * 7 * S))
+    return ffi::Error::InvalidArgument("fduvlm segment_table: shapes rc2[..., S], "
+                                       "out[..., 7, S]");
+  for (int64_t m = 0; m < B; ++m) {
+    const double* A = a.typed_data() + m * S * 3;
+    const double* Bn = b.typed_data() + m * S * 3;
+    const double* R = rc2.typed_data() + m * S;
+    double* o = out->typed_data() + m * 7 * S;
+    for (int64_t j = 0; j < S; ++j) {
+      const double x = Bn[3 * j] - A[3 * j], y = Bn[3 * j + 1] - A[3 * j + 1],
+                   z = Bn[3 * j + 2] - A[3 * j + 2];
+      o[j] = A[3 * j];
+      o[S + j] = A[3 * j + 1];
+      o[2 * S + j] = A[3 * j + 2];
+      o[3 * S + j] = x;
+      o[4 * S + j] = y;
+      o[5 * S + j] = z;
+      o[6 * S + j] = R[j] * (x * x + y * y + z * z) + 1e-60;
+    }
+  }
+  return ffi::Error::Success();
+}
+
+// Its transpose for the table cotangent tb [..., 7, S]: with r0 = b - a and l2 = rc2 |r0|^2,
+// r0bar = tb[r0] + 2 rc2 tb[l2] r0, abar = tb[a] - r0bar, bbar = r0bar, rc2bar = tb[l2] |r0|^2.
+ffi::Error segment_table_vjp_impl(ffi::Buffer<ffi::F64> a, ffi::Buffer<ffi::F64> b,
+                                  ffi::Buffer<ffi::F64> rc2, ffi::Buffer<ffi::F64> tb,
+                                  ffi::ResultBuffer<ffi::F64> abar,
+                                  ffi::ResultBuffer<ffi::F64> bbar,
+                                  ffi::ResultBuffer<ffi::F64> rbar) {
+  const auto ad = a.dimensions();
+  const size_t k = ad.size();
+  if (k < 2 || ad[k - 1] != 3 || b.element_count() != a.element_count())
+    return ffi::Error::InvalidArgument("fduvlm segment_table_vjp: shapes a, b [..., S, 3]");
+  const int64_t S = ad[k - 2];
+  const int64_t B = S ? static_cast<int64_t>(a.element_count()) / (3 * S) : 0;
+  if (rc2.element_count() != static_cast<size_t>(B * S) ||
+      tb.element_count() != static_cast<size_t>(B * 7 * S))
+    return ffi::Error::InvalidArgument("fduvlm segment_table_vjp: shapes rc2[..., S], "
+                                       "tbar[..., 7, S]");
+  for (int64_t m = 0; m < B; ++m) {
+    const double* A = a.typed_data() + m * S * 3;
+    const double* Bn = b.typed_data() + m * S * 3;
+    const double* R = rc2.typed_data() + m * S;
+    const double* t = tb.typed_data() + m * 7 * S;
+    double* oa = abar->typed_data() + m * S * 3;
+    double* ob = bbar->typed_data() + m * S * 3;
+    double* orr = rbar->typed_data() + m * S;
+    for (int64_t j = 0; j < S; ++j) {
+      const double x = Bn[3 * j] - A[3 * j], y = Bn[3 * j + 1] - A[3 * j + 1],
+                   z = Bn[3 * j + 2] - A[3 * j + 2];
+      const double tl = t[6 * S + j], w = 2.0 * R[j] * tl;
+      const double rx = t[3 * S + j] + w * x, ry = t[4 * S + j] + w * y,
+                   rz = t[5 * S + j] + w * z;
+      oa[3 * j] = t[j] - rx;
+      oa[3 * j + 1] = t[S + j] - ry;
+      oa[3 * j + 2] = t[2 * S + j] - rz;
+      ob[3 * j] = rx;
+      ob[3 * j + 1] = ry;
+      ob[3 * j + 2] = rz;
+      orr[j] = tl * (x * x + y * y + z * z);
+    }
+  }
+  return ffi::Error::Success();
+}
+
 // LAPACK's row interchanges piv[..., k] (0-based: row i was swapped with row piv[i]) as the
 // permutation perm[..., m] they apply, per batch member: what jax's lu_pivots_to_permutation
 // computes with a k-step loop of small XLA operations (theory eq. 7.5b).
@@ -975,6 +1054,14 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_normalwash_vjp, normalwash_vjp_impl,
                                   .Ctx<ffi::ThreadPool>()
                                   .Arg<B>().Arg<B>().Arg<B>().Arg<B>().Arg<B>()
                                   .Ret<B>().Ret<B>().Ret<B>().Ret<B>());
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_segment_table, segment_table_impl,
+                              ffi::Ffi::Bind().Arg<B>().Arg<B>().Arg<B>().Ret<B>());
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_segment_table_vjp, segment_table_vjp_impl,
+                              ffi::Ffi::Bind()
+                                  .Arg<B>().Arg<B>().Arg<B>().Arg<B>()
+                                  .Ret<B>().Ret<B>().Ret<B>());
 
 XLA_FFI_DEFINE_HANDLER_SYMBOL(fduvlm_permutation, permutation_impl,
                               ffi::Ffi::Bind()

@@ -241,34 +241,11 @@ def _table_primitives(reference):
     """Tangent (the JAX table's, linear) and compiled transpose (``fduvlm_segment_table_vjp``)
     of :func:`segment_table`."""
     key = ("segment_table", reference)
-    if key in _PRIMITIVES:
-        return _PRIMITIVES[key]
-    from jax.extend.core import Primitive
-    from jax.interpreters import batching, mlir
-
-    n_x = 3
-    tangent = Primitive("fduvlm_segment_table_tangent")
-    transpose = Primitive("fduvlm_segment_table_transpose")
-    transpose.multiple_results = True
-
-    def tangent_fn(*a):
-        return jax.jvp(reference, a[:n_x], a[n_x:])[1]
-
-    def transpose_fn(*a):
-        outs = [jax.ShapeDtypeStruct(y.shape, jnp.float64) for y in a[:n_x]]
-        return jax.ffi.ffi_call("fduvlm_segment_table_vjp", outs,
-                                vmap_method="broadcast_all")(*a)
-
-    tangent.def_abstract_eval(lambda *a: jax.core.ShapedArray(
-        a[0].shape[:-2] + (7, a[0].shape[-2]), jnp.float64))
-    transpose.def_abstract_eval(
-        lambda *a: [jax.core.ShapedArray(x.shape, jnp.float64) for x in a[:n_x]])
-    for prim, fn, many in ((tangent, tangent_fn, False), (transpose, transpose_fn, True)):
-        prim.def_impl(_jitted_bind(prim))
-        mlir.register_lowering(prim, mlir.lower_fun(fn, multiple_results=many), platform="cpu")
-        batching.primitive_batchers[prim] = _batch_in_call(prim)
-    _link(tangent, transpose, n_x, reference)
-    _PRIMITIVES[key] = (tangent, transpose)
+    if key not in _PRIMITIVES:
+        _PRIMITIVES[key] = _lowered_pair(
+            "segment_table", 3, lambda *a: jax.jvp(reference, a[:3], a[3:])[1],
+            lambda a, *_: a.shape[:-2] + (7, a.shape[-2]), "fduvlm_segment_table_vjp", (),
+            reference)
     return _PRIMITIVES[key]
 
 
@@ -383,43 +360,20 @@ def _fold_primitives(reference, topology, blocks, n_rings, fold):
     rings, takes it through the rings' transpose and contracts the point's primal rings with
     it for the weights' cotangent."""
     key = ("normalwash_rings_fold", reference, blocks.tobytes(), n_rings, fold)
-    if key in _PRIMITIVES:
-        return _PRIMITIVES[key]
-    from jax.extend.core import Primitive
-    from jax.interpreters import batching, mlir
+    if key not in _PRIMITIVES:
+        seg_tangent, _ = _primitives("normalwash", reference)
+        rings = topology.rings_from_segments
 
-    seg_tangent, _ = _primitives("normalwash", reference)
-    rings = topology.rings_from_segments
-    n_x = 5
-    tangent = Primitive("fduvlm_normalwash_rings_fold_tangent")
-    transpose = Primitive("fduvlm_normalwash_rings_fold_transpose")
-    transpose.multiple_results = True
+        def tangent_fn(*a):
+            x, dx = a[:5], a[5:]
+            return (fold(rings(seg_tangent.bind(*x[:4], *dx[:4])), x[4])
+                    + _fold_call(*x[:4], dx[4], blocks, n_rings))
 
-    def tangent_fn(*a):
-        x, dx = a[:n_x], a[n_x:]
-        return (fold(rings(seg_tangent.bind(*x[:4], *dx[:4])), x[4])
-                + _fold_call(*x[:4], dx[4], blocks, n_rings))
-
-    def transpose_fn(*a):
-        x, ct = a[:n_x], a[n_x]
-        outs = [jax.ShapeDtypeStruct(y.shape, jnp.float64) for y in x]
-        return jax.ffi.ffi_call("fduvlm_normalwash_rings_fold_vjp", outs,
-                                vmap_method="broadcast_all")(*x, jnp.asarray(blocks), ct)
-
-    tangent.def_abstract_eval(lambda *a: jax.core.ShapedArray(
-        a[0].shape[:-1] + (a[4].shape[-1], n_rings // a[4].shape[-2]), jnp.float64))
-    transpose.def_abstract_eval(
-        lambda *a: [jax.core.ShapedArray(x.shape, jnp.float64) for x in a[:n_x]])
-    for prim, fn, many in ((tangent, tangent_fn, False), (transpose, transpose_fn, True)):
-        prim.def_impl(_jitted_bind(prim))
-        mlir.register_lowering(prim, mlir.lower_fun(fn, multiple_results=many), platform="cpu")
-        batching.primitive_batchers[prim] = _batch_in_call(prim)
-
-    def fold_reference(*x):
-        return fold(rings(reference(*x[:4])), x[4])
-
-    _link(tangent, transpose, n_x, fold_reference)
-    _PRIMITIVES[key] = (tangent, transpose)
+        _PRIMITIVES[key] = _lowered_pair(
+            "normalwash_rings_fold", 5, tangent_fn,
+            lambda p, n, t, e, W: p.shape[:-1] + (W.shape[-1], n_rings // W.shape[-2]),
+            "fduvlm_normalwash_rings_fold_vjp", (blocks,),
+            lambda *x: fold(rings(reference(*x[:4])), x[4]))
     return _PRIMITIVES[key]
 
 
@@ -462,42 +416,44 @@ def _ring_primitives(reference, topology, blocks, n_rings):
     cotangents onto its segments in a buffer of its own, so that the per-segment cotangent
     ``[c, S]`` is never written out (as a pad-and-add of the ring slices it was)."""
     key = ("normalwash_rings", reference, blocks.tobytes(), n_rings)
-    if key in _PRIMITIVES:
-        return _PRIMITIVES[key]
+    if key not in _PRIMITIVES:
+        seg_tangent, _ = _primitives("normalwash", reference)
+        rings = topology.rings_from_segments
+        _PRIMITIVES[key] = _lowered_pair(
+            "normalwash_rings", 4, lambda *a: rings(seg_tangent.bind(*a)),
+            lambda p, *_: p.shape[:-1] + (n_rings,), "fduvlm_normalwash_rings_vjp", (blocks,),
+            lambda *x: rings(reference(*x)))
+    return _PRIMITIVES[key]
+
+
+def _lowered_pair(name, n_x, tangent_fn, tangent_shape, vjp_target, vjp_extra, reference):
+    """A tangent primitive lowered from JAX ``tangent_fn(*x, *dx)`` (shape
+    ``tangent_shape(*x)``) and its transpose, the compiled ``vjp_target(*x, *vjp_extra, ct)``
+    with one cotangent a primal input; linked (:func:`_link`) to ``reference`` and batched in
+    the call."""
     from jax.extend.core import Primitive
     from jax.interpreters import batching, mlir
 
-    seg_tangent, _ = _primitives("normalwash", reference)
-    rings = topology.rings_from_segments
-    n_x = 4
-    tangent = Primitive("fduvlm_normalwash_rings_tangent")
-    transpose = Primitive("fduvlm_normalwash_rings_transpose")
+    tangent = Primitive(f"fduvlm_{name}_tangent")
+    transpose = Primitive(f"fduvlm_{name}_transpose")
     transpose.multiple_results = True
-
-    def tangent_fn(*a):
-        return rings(seg_tangent.bind(*a))
 
     def transpose_fn(*a):
         x, ct = a[:n_x], a[n_x]
         outs = [jax.ShapeDtypeStruct(y.shape, jnp.float64) for y in x]
-        return jax.ffi.ffi_call("fduvlm_normalwash_rings_vjp", outs,
-                                vmap_method="broadcast_all")(*x, jnp.asarray(blocks), ct)
+        return jax.ffi.ffi_call(vjp_target, outs, vmap_method="broadcast_all")(
+            *x, *(jnp.asarray(e) for e in vjp_extra), ct)
 
     tangent.def_abstract_eval(
-        lambda *a: jax.core.ShapedArray(a[0].shape[:-1] + (n_rings,), jnp.float64))
+        lambda *a: jax.core.ShapedArray(tangent_shape(*a[:n_x]), jnp.float64))
     transpose.def_abstract_eval(
         lambda *a: [jax.core.ShapedArray(x.shape, jnp.float64) for x in a[:n_x]])
     for prim, fn, many in ((tangent, tangent_fn, False), (transpose, transpose_fn, True)):
         prim.def_impl(_jitted_bind(prim))
         mlir.register_lowering(prim, mlir.lower_fun(fn, multiple_results=many), platform="cpu")
         batching.primitive_batchers[prim] = _batch_in_call(prim)
-
-    def ring_reference(*x):
-        return rings(reference(*x))
-
-    _link(tangent, transpose, n_x, ring_reference)
-    _PRIMITIVES[key] = (tangent, transpose)
-    return _PRIMITIVES[key]
+    _link(tangent, transpose, n_x, reference)
+    return tangent, transpose
 
 
 def _out_shape(kind, p, table):  # p[..., c, 3], table[..., 7, S]

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <algorithm>
 #include <cstdint>
+#include <string>
 #include <vector>
 #include <atomic>
 #include <memory>
@@ -344,36 +345,59 @@ ffi::Error normalwash_rings_impl(ffi::ThreadPool pool,
   return ffi::Error::Success();
 }
 
+// The shapes of a fold call (theory eq. 3.8f): points, normals, table and end smoothing of a
+// batch (batch_of), the block table, the weights [..., nw, K] and the folded array o
+// [..., c, K, nte] (the output, or the cotangent of the transpose); nw, K, nte and the batch
+// into f, or the error that names the call and what is wrong.
+struct Fold {
+  Batch bt;
+  int64_t G = -1, nw = 0, K = 0, nte = 0;
+};
+
+template <class O>
+ffi::Error fold_shapes(const char* name, const ffi::Buffer<ffi::F64>& p,
+                       const ffi::Buffer<ffi::F64>& n, const ffi::Buffer<ffi::F64>& table,
+                       const ffi::Buffer<ffi::F64>& e2b, const ffi::Buffer<ffi::S32>& blocks,
+                       const ffi::Buffer<ffi::F64>& wts, const O& o, Fold& f) {
+  f.bt = batch_of(p, table);
+  const auto od = o.dimensions();
+  const auto wd = wts.dimensions();
+  f.G = blocks_of(blocks);
+  const size_t ko = od.size(), kw = wd.size();
+  const Batch& bt = f.bt;
+  if (bt.B < 0 || n.element_count() != p.element_count() ||
+      e2b.element_count() != static_cast<size_t>(bt.B * bt.S) || f.G < 0 || ko < 3 ||
+      kw < 2 || od[ko - 2] != wd[kw - 1] ||
+      wts.element_count() != static_cast<size_t>(bt.B * wd[kw - 2] * wd[kw - 1]) ||
+      o.element_count() != static_cast<size_t>(bt.B * bt.c * od[ko - 2] * od[ko - 1]))
+    return ffi::Error::InvalidArgument(
+        std::string("fduvlm ") + name + ": shapes p, n [...,c,3], table[...,7,S], e2[...,S], "
+        "blocks[G,5], weights[...,nw,K], folded[...,c,K,nte]");
+  f.nw = wd[kw - 2];
+  f.K = wd[kw - 1];
+  f.nte = od[ko - 1];
+  if (!blocks_inside(blocks.typed_data(), f.G, bt.S, f.nw * f.nte))
+    return ffi::Error::InvalidArgument(std::string("fduvlm ") + name +
+                                       ": a block outside the segments or the rings");
+  return ffi::Error::Success();
+}
+
 ffi::Error normalwash_rings_fold_impl(ffi::ThreadPool pool,
                                       ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
                                       ffi::Buffer<ffi::F64> table, ffi::Buffer<ffi::F64> e2b,
                                       ffi::Buffer<ffi::S32> blocks, ffi::Buffer<ffi::F64> wts,
                                       ffi::ResultBuffer<ffi::F64> out) {
-  const Batch bt = batch_of(p, table);
-  const auto od = out->dimensions();
-  const auto wd = wts.dimensions();
-  const int64_t G = blocks_of(blocks);
-  const size_t ko = od.size(), kw = wd.size();
-  if (bt.B < 0 || n.element_count() != p.element_count() ||
-      e2b.element_count() != static_cast<size_t>(bt.B * bt.S) || G < 0 || ko < 3 ||
-      kw < 2 || od[ko - 2] != wd[kw - 1] ||
-      wts.element_count() != static_cast<size_t>(bt.B * wd[kw - 2] * wd[kw - 1]) ||
-      out->element_count() != static_cast<size_t>(bt.B * bt.c * od[ko - 2] * od[ko - 1]))
-    return ffi::Error::InvalidArgument(
-        "fduvlm normalwash_rings_fold: shapes p[...,c,3], n[...,c,3], table[...,7,S], "
-        "blocks[G,5], weights[...,nw,K], out[...,c,K,nte]");
-  const int64_t nw = wd[kw - 2], K = wd[kw - 1], nte = od[ko - 1];
+  Fold f;
+  ffi::Error e = fold_shapes("normalwash_rings_fold", p, n, table, e2b, blocks, wts, *out, f);
+  if (e.failure()) return e;
+  const int64_t c = f.bt.c, S = f.bt.S, nw = f.nw, K = f.K, nte = f.nte, G = f.G;
   const int32_t* bk = blocks.typed_data();
-  if (!blocks_inside(bk, G, bt.S, nw * nte))
-    return ffi::Error::InvalidArgument("fduvlm normalwash_rings_fold: a block outside the "
-                                       "segments or the rings");
-  const int64_t c = bt.c, S = bt.S;
   const double* P = p.typed_data();
   const double* N = n.typed_data();
   const double* e2 = e2b.typed_data();
   const double* W = wts.typed_data();
   double* o = out->typed_data();
-  for_batch_rows(pool, bt.B, c, S, [&](int64_t b, int64_t i0, int64_t i1) {
+  for_batch_rows(pool, f.bt.B, c, S, [&](int64_t b, int64_t i0, int64_t i1) {
     normalwash_rings_fold_rows(table_at(table, b, S), P + b * c * 3, N + b * c * 3,
                                e2 + b * S, bk, G, nw, nte, W + b * nw * K, K,
                                o + b * c * K * nte, i0, i1);
@@ -836,32 +860,18 @@ ffi::Error normalwash_rings_fold_vjp_impl(ffi::ThreadPool pool,
                                           ffi::ResultBuffer<ffi::F64> tbar,
                                           ffi::ResultBuffer<ffi::F64> e2bar,
                                           ffi::ResultBuffer<ffi::F64> wbar) {
-  const Batch bt = batch_of(p, table);
-  const auto od = obar.dimensions();
-  const auto wd = wts.dimensions();
-  const int64_t G = blocks_of(blocks);
-  const size_t ko = od.size(), kw = wd.size();
-  if (bt.B < 0 || n.element_count() != p.element_count() ||
-      e2b.element_count() != static_cast<size_t>(bt.B * bt.S) || G < 0 || ko < 3 ||
-      kw < 2 || od[ko - 2] != wd[kw - 1] ||
-      wts.element_count() != static_cast<size_t>(bt.B * wd[kw - 2] * wd[kw - 1]) ||
-      obar.element_count() != static_cast<size_t>(bt.B * bt.c * od[ko - 2] * od[ko - 1]))
-    return ffi::Error::InvalidArgument(
-        "fduvlm normalwash_rings_fold_vjp: shapes p, n [...,c,3], table[...,7,S], "
-        "e2[...,S], weights[...,nw,K], blocks[G,5], obar[...,c,K,nte]");
-  const int64_t nw = wd[kw - 2], K = wd[kw - 1], nte = od[ko - 1];
-  const int32_t* bk = blocks.typed_data();
-  if (!blocks_inside(bk, G, bt.S, nw * nte))
-    return ffi::Error::InvalidArgument("fduvlm normalwash_rings_fold_vjp: a block outside the "
-                                       "segments or the rings");
-  const int64_t c = bt.c, S = bt.S;
-  for (int64_t b = 0; b < bt.B; ++b)  // each member on every thread, one after the other
+  Fold f;
+  ffi::Error e = fold_shapes("normalwash_rings_fold_vjp", p, n, table, e2b, blocks, wts, obar, f);
+  if (e.failure()) return e;
+  const int64_t c = f.bt.c, S = f.bt.S, nw = f.nw, K = f.K, nte = f.nte;
+  for (int64_t b = 0; b < f.bt.B; ++b)  // each member on every thread, one after the other
     normalwash_rings_fold_transpose(
         pool, table_at(table, b, S), e2b.typed_data() + b * S, p.typed_data() + b * c * 3,
-        n.typed_data() + b * c * 3, c, bk, G, nw, nte, wts.typed_data() + b * nw * K, K,
-        obar.typed_data() + b * c * K * nte, pbar->typed_data() + b * c * 3,
-        nbar->typed_data() + b * c * 3, tbar->typed_data() + b * 7 * S,
-        e2bar->typed_data() + b * S, wbar->typed_data() + b * nw * K);
+        n.typed_data() + b * c * 3, c, blocks.typed_data(), f.G, nw, nte,
+        wts.typed_data() + b * nw * K, K, obar.typed_data() + b * c * K * nte,
+        pbar->typed_data() + b * c * 3, nbar->typed_data() + b * c * 3,
+        tbar->typed_data() + b * 7 * S, e2bar->typed_data() + b * S,
+        wbar->typed_data() + b * nw * K);
   return ffi::Error::Success();
 }
 

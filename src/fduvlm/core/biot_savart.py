@@ -17,10 +17,11 @@ case).
 
 All evaluations are chunked over field points with ``lax.map`` so that the working set is
 bounded by a memory budget, and each chunk is wrapped in ``jax.checkpoint`` so that reverse
-mode stores only the chunk inputs. (One dense fused block, ``vmap`` over instances, without
-loop or checkpoint, when the block fits the budget, was measured in session 6 on the paper's
-case: solve 135 vs 145 ms, its gradient 720 vs 592 ms — no gain forward, slower in reverse —
-and was not kept.)
+mode stores only the chunk inputs. (One dense fused block of the JAX kernel, ``vmap`` over
+instances, without loop or checkpoint, when the block fits the budget, was measured in session
+6 on the paper's case: solve 135 vs 145 ms, its gradient 720 vs 592 ms — no gain forward,
+slower in reverse — and was not kept.) Where the compiled kernels run and an instance's points
+fit one chunk, the instances are one compiled call (``vmap``; theory 3.8f).
 """
 
 from __future__ import annotations
@@ -204,7 +205,9 @@ def map_points(fn, point_args, inst_args=(), budget: int = DEFAULT_BUDGET,
     ``inst_args``: arrays ``[M, ...]`` (per-instance data such as a segment table). An outer
     ``lax.map`` over instances and an inner one over point chunks: no Python loop over
     instances, and no ``vmap`` of the chunk loop (XLA:CPU runs that several times slower;
-    so it does a single loop that indexes the instance data per chunk). Points are padded
+    so it does a single loop that indexes the instance data per chunk) - except with the
+    compiled kernels on one device when an instance is one chunk: then ``vmap`` over the
+    instances, one compiled call for all (theory 3.8f). Points are padded
     to whole chunks (repeating the first point) and the padding is cut from the result.
     ``native``: the chunk runs the compiled kernels (larger chunks, ``NATIVE_CHUNK_PAIRS``).
     The instance loop is sharded over ``devices`` (:func:`fduvlm.core.parallel.map_instances`;

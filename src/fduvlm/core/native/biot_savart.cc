@@ -201,18 +201,22 @@ ffi::Error velocity_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buf
   return ffi::Error::Success();
 }
 
+// one point's per-segment normal wash w[S] (eq. 3.1, dotted with the point's normal); the
+// table by value, as in every pair loop (theory 3.8d: by reference GCC ran a pair loop slower)
+inline void normalwash_row(const Table T, const double* P, const double* N, const double* e2,
+                           int64_t i, double* w) {
+  const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
+  const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
+#pragma omp simd
+  for (int64_t j = 0; j < T.n; ++j) {
+    FDUVLM_PAIR(j)
+    w[j] = f * (cx * nx + cy * ny + cz * nz);
+  }
+}
+
 void normalwash_rows(const Table T, const double* P, const double* N, const double* e2,
                      double* o, int64_t i0, int64_t i1) {
-  for (int64_t i = i0; i < i1; ++i) {
-    const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
-    const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
-    double* w = o + i * T.n;
-#pragma omp simd
-    for (int64_t j = 0; j < T.n; ++j) {
-      FDUVLM_PAIR(j)
-      w[j] = f * (cx * nx + cy * ny + cz * nz);
-    }
-  }
+  for (int64_t i = i0; i < i1; ++i) normalwash_row(T, P, N, e2, i, o + i * T.n);
 }
 
 ffi::Error normalwash_impl(ffi::ThreadPool pool, ffi::Buffer<ffi::F64> p, ffi::Buffer<ffi::F64> n,
@@ -263,18 +267,6 @@ inline void assemble_rings(const double* w, const int32_t* bk, int64_t G, double
 #pragma omp simd
       for (int64_t j = 0; j < ns; ++j) rk[j] = ((s0[j] - s1[j]) + c0[j + 1]) - c0[j];
     }
-  }
-}
-
-// one point's per-segment normal wash w[S] (eq. 3.1, dotted with the point's normal)
-inline void normalwash_row(const Table& T, const double* P, const double* N, const double* e2,
-                           int64_t i, double* w) {
-  const double px = P[3 * i], py = P[3 * i + 1], pz = P[3 * i + 2];
-  const double nx = N[3 * i], ny = N[3 * i + 1], nz = N[3 * i + 2];
-#pragma omp simd
-  for (int64_t j = 0; j < T.n; ++j) {
-    FDUVLM_PAIR(j)
-    w[j] = f * (cx * nx + cy * ny + cz * nz);
   }
 }
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -320,8 +321,9 @@ def solve(case, name="case", validate=True, strict=False) -> Results:
 
     ``wall_time_s`` reports ``compile`` (JIT compilation, 0 when cached), ``solve`` (the
     compiled solve alone, as a repeated call sees it) and ``total``. ``strict``: refuse an
-    answer whose wake passes within a few core radii of a surface (theory 3.2a) instead of
-    warning.
+    answer whose wake passes within a few core radii of a surface (theory 3.2a), or ends so
+    close behind the lattice that its truncation changes the loads by more than 2% (theory
+    6.2b), instead of warning.
     """
     t0 = time.perf_counter()
     if validate:
@@ -373,6 +375,70 @@ def wake_report(case, sol):
                       f"{gap:.3g} (CT = {ct:.6g}); the wake is not consistent with the loads",
                       RuntimeWarning, stacklevel=3)
     return rep
+
+
+WAKE_TRUNCATION = 0.02  # an estimated truncation effect above this is flagged (theory 6.2b)
+WAKE_TRUNCATION_TARGET = 0.005  # the effect the suggested rows aim at
+
+
+def _truncation(case, L, chord, extent):
+    """The estimated relative effect on the loads of a wake that ends a distance ``L``
+    behind the lattice (theory eq. 6.2b)."""
+    if not L > 0.0:
+        return float("inf")
+    if case.rotor is not None:
+        return 0.011 * (2.0 * float(case.rotor.radius) / L) ** 2
+    return 0.45 * chord * extent / (L * (extent + 4.3 * L))
+
+
+def _length_for(case, eps, chord, extent):
+    """The wake length ``L`` at which the estimate (6.2b) equals ``eps``."""
+    if case.rotor is not None:
+        return 2.0 * float(case.rotor.radius) * math.sqrt(0.011 / eps)
+    # 4.3 L^2 + b L - 0.45 c b / eps = 0
+    b = extent
+    return (-b + math.sqrt(b * b + 4.0 * 4.3 * 0.45 * chord * b / eps)) / (2.0 * 4.3)
+
+
+def wake_truncation(case, res):
+    """How far the wake reaches behind the lattice and what its end costs (theory 6.2b): the
+    distance ``length_m`` between the centroids of the first (trailing-edge) and the last node
+    row of each surface's wake, least over surfaces and instances, and the estimated relative
+    effect of the truncation on the loads, ``truncation_estimate``; ``flagged`` above
+    :data:`WAKE_TRUNCATION`, with ``rows_suggested`` (near rows for an estimate of
+    :data:`WAKE_TRUNCATION_TARGET`) where the wake has no far rows."""
+    from .core.defaults import lattice_measures
+
+    L = math.inf
+    for W in res.wake_nodes:
+        W = np.asarray(W, float)
+        d = W[:, -1].mean(axis=1) - W[:, 0].mean(axis=1)  # [M, 3]
+        L = min(L, float(np.sqrt(dot3(d, d)).min()))
+    grids = [np.asarray(R[0], float) for R in res.bound_nodes]
+    chord = lattice_measures(grids)[0]
+    X = np.concatenate([g.reshape(-1, 3) for g in grids])
+    if case.symmetry == "xz":  # the mirror half (theory 3.7)
+        X = np.concatenate([X, X * np.array([1.0, -1.0, 1.0])])
+    extent = float(np.ptp(X, axis=0).max())
+    eps = _truncation(case, L, chord, extent)
+    out = {"length_m": L, "truncation_estimate": eps, "flagged": bool(eps > WAKE_TRUNCATION)}
+    if out["flagged"] and not (case.far_rows or 0) and L > 0.0:
+        out["rows_suggested"] = int(math.ceil(
+            case.wake_rows * _length_for(case, WAKE_TRUNCATION_TARGET, chord, extent) / L))
+    return out
+
+
+def wake_truncation_note(case, trunc):
+    """The warning of a flagged :func:`wake_truncation`."""
+    L, eps = trunc["length_m"], trunc["truncation_estimate"]
+    where = (f"ends {L:.3g} m behind the trailing edge" if L > 0.0
+             else "ends where it starts (it lies in the lattice's plane)")
+    size = f"about {eps:.1%}" if eps < 1.0 else "as much as the loads themselves"
+    fix = (f"set wake.rows >= {trunc['rows_suggested']} (now {case.wake_rows}) for about "
+           f"{WAKE_TRUNCATION_TARGET:.1%}" if "rows_suggested" in trunc
+           else "lengthen it (wake.rows, wake.far_rows, or a rotor inflow model)")
+    return (f"the wake {where}: its end changes the loads by {size} (an estimate for "
+            f"the mean load, theory 6.2b; oscillating loads are less sensitive); {fix}")
 
 
 PROXIMITY_CORES = 3.0  # a wake filament nearer than this many core radii is flagged
@@ -472,8 +538,9 @@ def wake_proximity(case, res):
 
 def checked_results(case, sol, name="case", extra=None, strict=False):
     """:class:`Results` of a solution, refusing non-finite circulation or forces; the wake
-    proximity (:func:`wake_proximity`) in ``extra["proximity"]``, a warning when flagged
-    (``strict``: an error instead)."""
+    proximity (:func:`wake_proximity`) in ``extra["proximity"]`` and the wake's length and
+    truncation estimate (:func:`wake_truncation`) in ``extra["wake"]``, a warning when either
+    is flagged (``strict``: an error instead)."""
     finite_or_raise("circulation", sol.gamma)
     finite_or_raise("forces", sol.force)
     extra = dict(extra or {})
@@ -511,4 +578,16 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
 
             warnings.warn(note, RuntimeWarning, stacklevel=3)
             res.extra["warnings"] = res.extra.get("warnings", []) + [note]
+    trunc = wake_truncation(case, res)
+    if isinstance(res.extra.get("wake"), dict):
+        res.extra["wake"].update(length_m=trunc["length_m"],
+                                 truncation_estimate=trunc["truncation_estimate"])
+    if trunc["flagged"]:
+        note = wake_truncation_note(case, trunc)
+        if strict:
+            raise FduvlmInputError("wake.rows", int(case.wake_rows), note)
+        import warnings
+
+        warnings.warn(note, RuntimeWarning, stacklevel=3)
+        res.extra["warnings"] = res.extra.get("warnings", []) + [note]
     return res

@@ -198,9 +198,9 @@ def _proximity_by_every_pair(case, res):
 def test_proximity_check_equals_every_pair():
     """The proximity check's search (boxes bounding the pairs of each instance, theory 3.2a)
     finds the distance of the definition taken pair by pair: on a tandem whose wake runs
-    through the tail, a two-blade rotor in edgewise flight (each blade's wake against both)
-    and an elliptic wing (pointed tips: zero-length segments; the horseshoe corners left
-    out)."""
+    through the tail, a two-blade rotor in edgewise flight (each blade's wake against both),
+    an elliptic wing (pointed tips: zero-length segments; the horseshoe corners left out) and
+    a larger edgewise rotor, whose candidates are measured through leaf boxes."""
     from fduvlm.api import wake_proximity
     from fduvlm.cases import rotor_case
 
@@ -213,6 +213,10 @@ def test_proximity_check_equals_every_pair():
                    far_rows=0),
         f.Case((f.Surface(f.Wing(span=4.0, root_chord=1.0, nc=2, ns=6, planform="elliptic",
                                  spacing_span="cosine")),), f.Flow((10.0, 0.0, 1.0))),
+        # the benchmarks' edgewise rotor: enough candidate pairs for the leaf boxes
+        rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.2, omega=20.0,
+                   advance_ratio=0.2, flow="edgewise", nc=2, ns=8, harmonics=4, rows=54,
+                   dt=2 * math.pi / 20 / 27, inflow="freestream"),
     ]
     import warnings
 

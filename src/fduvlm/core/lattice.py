@@ -401,8 +401,10 @@ def nearest_segment_grouped(points, pvalid, a, b, svalid):
     best = exact(np.argpartition(gap, k0 - 1)[:k0])
     # the bound with a margin for the gap's and the distance's own rounding
     cand = np.flatnonzero(gap <= best[0] * (1.0 + 1e-12))
-    if len(cand) * E <= GROUPED_PAIRS:
+    if len(cand) * E <= FEW_PAIRS:
         return min(best, exact(cand))
+    if len(cand) * E <= GROUPED_PAIRS:
+        return min(best, _leaf_search(points, pvalid, a, b, svalid, cand, best[0]))
     gc, jc = np.divmod(cand, S)
     kc = svalid[gc, jc]
     for g, k in sorted(set(zip(gc.tolist(), kc.tolist(), strict=True))):  # cell list,
@@ -413,6 +415,46 @@ def nearest_segment_grouped(points, pvalid, a, b, svalid):
         if (d, g, int(use[e])) < best[:3]:
             best = (d, g, int(use[e]), int(j[i]))
     return best
+
+
+LEAF = 16  # points per leaf box of _leaf_search
+
+
+def _leaf_search(points, pvalid, a, b, svalid, cand, bound):
+    """The exact least distance of ``nearest_segment_grouped``'s candidate segments ``cand``
+    (flat indices into ``[M, S]``) to their points, ``(d, g, e, s)``, evaluating only the
+    pairs whose boxes are within ``bound``: each instance's points (per point set) are cut
+    into leaves of :data:`LEAF` consecutive points (neighbours on the lattice: a spanwise
+    strip's centres or segments) with their own boxes, and a candidate is measured against
+    the points of the leaves no farther than ``bound`` from its box (a leaf's box gap is a
+    lower bound on the distance to each of its points, as in the search above). On the
+    benchmarks' edgewise rotor 2 of 3 of the candidates' pairs are left out."""
+    M, S = a.shape[:2]
+    E = points.shape[1]
+    nl = -(-E // LEAF)
+    pad = nl * LEAF - E
+    P = np.concatenate([points, np.zeros((M, pad, 3))], axis=1).reshape(M, nl, LEAF, 3)
+    V = np.concatenate([pvalid, np.zeros(pvalid.shape[:2] + (pad,), bool)], axis=2)
+    V = V.reshape(V.shape[:2] + (nl, LEAF))  # [K, M, nl, LEAF]
+    lo = np.where(V[..., None], P[None], np.inf).min(axis=3)  # [K, M, nl, 3]
+    hi = np.where(V[..., None], P[None], -np.inf).max(axis=3)
+    g, j = np.divmod(cand, S)
+    k = svalid[g, j]
+    sa, sb = a[g, j], b[g, j]  # [C, 3]
+    with np.errstate(invalid="ignore"):  # an empty leaf's box: inf - inf, not a candidate
+        gap = _box_gap(lo[k, g], hi[k, g], np.minimum(sa, sb)[:, None],
+                       np.maximum(sa, sb)[:, None])  # [C, nl]
+    c, leaf = np.nonzero(gap <= bound * (1.0 + 1e-12))
+    out = (np.inf, 0, 0, 0)
+    step = max(1, (1 << 16) // LEAF)  # bounded temporaries
+    for q in range(0, len(c), step):
+        cq, lq = c[q:q + step], leaf[q:q + step]
+        d = _point_segment_distance(P[g[cq], lq], sa[cq][:, None], sb[cq][:, None])
+        d = np.where(V[k[cq], g[cq], lq], d, np.inf)  # [Q, LEAF]
+        r, t = divmod(int(np.argmin(d)), LEAF)
+        if d[r, t] < out[0]:
+            out = (float(d[r, t]), int(g[cq[r]]), int(lq[r]) * LEAF + t, int(j[cq[r]]))
+    return out
 
 
 BRUTE_PAIRS = 1 << 12  # up to this many (point, segment) pairs the search evaluates them all

@@ -1,0 +1,75 @@
+"""A wake too short for its case (theory 6.2b): the estimate of its end's effect against the
+measured one, the warning, the suggested rows and ``strict``."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import fduvlm as f
+from fduvlm.api import WAKE_TRUNCATION, WAKE_TRUNCATION_TARGET
+from fduvlm.cases import rotor_case, steady_wing_case
+from fduvlm.errors import FduvlmInputError
+
+
+def _solve(case):
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        res = f.solve(case)
+    return res, [str(x.message) for x in w if "wake ends" in str(x.message)]
+
+
+def _change(res, ref, key):
+    a, b = np.asarray(res.coefficients[key]), np.asarray(ref.coefficients[key])
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def test_a_short_steady_wake_is_flagged_and_the_suggested_rows_are_long_enough():
+    """Steady AR-6 wing (6 x 1 m, 5 deg): its default wake (one row of 50 spans) against one
+    row half a span long (the estimate 2.3%, measured 3.7%: flagged) and 2.5 spans long (0.19%
+    against 0.22%: not flagged); the estimate within a factor 2 of the measured change of CL
+    at both. With the rows the warning suggests (at the same step), the estimate is the
+    target's and the measured change below it."""
+    base = steady_wing_case(span=6.0, chord=1.0, nc=4, ns=16)
+    ref, notes = _solve(base)
+    assert not notes and ref.extra["wake"]["truncation_estimate"] < 1e-4
+    for length, flagged in ((3.0, True), (15.0, False)):
+        v = float(np.linalg.norm(base.flow.velocity))
+        case = base.replace(wake_rows=1, dt=length / v)
+        res, notes = _solve(case)
+        est = res.extra["wake"]["truncation_estimate"]
+        np.testing.assert_allclose(res.extra["wake"]["length_m"], length, rtol=1e-9)
+        measured = _change(res, ref, "CL")
+        assert 0.5 < est / measured < 2.0, (length, est, measured)
+        assert (est > WAKE_TRUNCATION) == flagged and bool(notes) == flagged, (est, notes)
+        if flagged:
+            assert "wake.rows >=" in notes[0] and "%" in notes[0]
+            assert notes[0] in res.extra["warnings"]
+            rows = int(notes[0].split("wake.rows >= ")[1].split()[0])
+            longer, more = _solve(case.replace(wake_rows=rows))
+            assert not more
+            assert longer.extra["wake"]["truncation_estimate"] <= WAKE_TRUNCATION_TARGET * 1.01
+            assert _change(longer, ref, "CL") < WAKE_TRUNCATION_TARGET
+
+
+@pytest.mark.slow
+def test_a_short_rotor_wake_is_flagged_and_strict_refuses_it():
+    """A climbing 2-blade rotor (freestream wake, 2 pi lambda_c = 2): a quarter revolution of
+    wake against 12 revolutions; the estimate within a factor 2 of the measured change of
+    CT(t); flagged, and ``strict`` refuses it naming wake.rows; two revolutions are not
+    flagged."""
+    base = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.3, omega=20.0,
+                      advance_ratio=1.0 / np.pi, nc=1, ns=4, harmonics=0, rows=72,
+                      spacing="cosine")
+    assert base.wake_model == "freestream"
+    ref = f.solve(base.replace(wake_rows=12 * 36))  # dt = T/36: 12 revolutions
+    two, notes = _solve(base)
+    assert not notes and two.extra["wake"]["truncation_estimate"] < WAKE_TRUNCATION
+    short = base.replace(wake_rows=9)  # a quarter of a revolution
+    res, notes = _solve(short)
+    est = res.extra["wake"]["truncation_estimate"]
+    measured = _change(res, ref, "CT")
+    assert est > WAKE_TRUNCATION and notes, (est, notes)
+    assert 0.5 < est / measured < 2.0, (est, measured)
+    with pytest.raises(FduvlmInputError, match="wake.rows"):
+        f.solve(short, strict=True)

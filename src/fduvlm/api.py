@@ -198,7 +198,8 @@ class Results:
 
 UNITS = {"time": "s", "period": "s", "omega": "rad/s", "dt": "s", "force": "N",
          "moment": "N m (about reference.point)", "circulation": "m^2/s",
-         "coefficients": "1 (eq. 8.3-8.7)", "wall_time_s": "s", "wake_nodes": "m"}
+         "coefficients": "1 (eq. 8.3-8.7)", "wall_time_s": "s", "wake_nodes": "m",
+         "kinematic_incidence_deg": "deg (theory 7.1a)"}
 
 
 def flags(perf):
@@ -214,6 +215,22 @@ def flags(perf):
                 "uniform radial spacing (first-order in the induced power: use cosine, theory "
                 "8.1a); check the wake and a refinement"]
     return []
+
+
+INCIDENCE_DEG = 50.0  # a kinematic incidence above this (degrees) is flagged (theory 7.1a)
+
+
+def incidence_flags(deg):
+    """Warnings on a kinematic incidence ``deg`` (degrees, :func:`~fduvlm.core.influence.
+    kinematic_incidence`) above :data:`INCIDENCE_DEG` (theory 7.1a): far beyond the attached
+    flow a vortex lattice models, most likely a motion larger or faster than meant (the
+    incidences themselves are range-checked where they are given)."""
+    if not deg > INCIDENCE_DEG:
+        return []
+    return [f"the onset flow (freestream and motion, before any induced velocity) meets a "
+            f"panel at {deg:.0f} deg (theory 7.1a): far beyond the attached flow a vortex "
+            "lattice models (real flows separate from about 15-25 deg); a motion larger or "
+            "faster than meant (amplitude, frequency, their units)?"]
 
 
 REFERENCE_RATIO = 30.0  # a reference chord this many times the lattice's (or 1/that) is flagged
@@ -556,7 +573,10 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
         extra["wake"] = wake_report(case, sol)
     res = results_from_solution(case, sol, name, extra={**flow_parameters(case), **extra})
     # the lattice at t = 0 is the solution's first instance (numpy; no geometry re-evaluated)
-    notes = flags(perf) + reference_flags(case, [R[0] for R in res.bound_nodes])
+    deg = math.degrees(float(sol.incidence))
+    res.extra["kinematic_incidence_deg"] = deg
+    notes = (flags(perf) + reference_flags(case, [R[0] for R in res.bound_nodes])
+             + incidence_flags(deg))
     if notes:
         import warnings
 

@@ -73,3 +73,32 @@ def test_a_short_rotor_wake_is_flagged_and_strict_refuses_it():
     assert 0.5 < est / measured < 2.0, (est, measured)
     with pytest.raises(FduvlmInputError, match="wake.rows"):
         f.solve(short, strict=True)
+
+
+def test_a_kinematic_incidence_beyond_attached_flow_is_flagged():
+    """Theory 7.1a: the paper's plunging wing (h = c/4, k = 0.5: plunge speed 0.25 of the
+    freestream, 14.0 deg) is not flagged; the same wing plunging 20 chords at k = 2 (the onset
+    at up to 88.6 deg) and one chord at k = 1 (63.4 deg) are, with the angle in results.json.
+    The value is the definition's: atan(h omega / V) for a pure plunge of an untwisted wing at
+    zero incidence (the instance t = 0 samples the largest plunge speed)."""
+    from fduvlm.cases import plunging_wing_case
+
+    def run(case):
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            res = f.solve(case)
+        return res, [str(x.message) for x in w if "meets a panel" in str(x.message)]
+
+    paper, notes = run(plunging_wing_case(amplitude=0.25, k=0.5, nc=2, ns=4, harmonics=2))
+    np.testing.assert_allclose(paper.extra["kinematic_incidence_deg"],
+                               np.degrees(np.arctan(0.25 * 1.0)), rtol=1e-6)
+    assert not notes
+    wild, notes = run(plunging_wing_case(amplitude=20.0, k=2.0, nc=2, ns=4, harmonics=2))
+    np.testing.assert_allclose(wild.extra["kinematic_incidence_deg"],
+                               np.degrees(np.arctan(20.0 * 4.0)), rtol=1e-6)
+    assert notes and "88.6" not in notes[0] and "89 deg" in notes[0]
+    assert notes[0] in wild.extra["warnings"]
+    fast, notes = run(plunging_wing_case(amplitude=1.0, k=1.0, nc=2, ns=4, harmonics=2))
+    np.testing.assert_allclose(fast.extra["kinematic_incidence_deg"], np.degrees(np.arctan(2.0)),
+                               rtol=1e-6)  # 63.4 deg
+    assert notes

@@ -21,6 +21,9 @@ def test_builtin_case_regression(name):
     # the built-in wake is long enough for its case: its truncation is not flagged (6.2b)
     assert r.extra["wake"]["truncation_estimate"] < 0.01, r.extra["wake"]
     assert not any("wake ends" in n for n in r.extra.get("warnings", []))
+    # nor is its kinematic incidence (7.1a)
+    assert r.extra["kinematic_incidence_deg"] < 50.0
+    assert not any("meets a panel" in n for n in r.extra.get("warnings", []))
     # coefficients that vanish by symmetry are round-off (~1e-12); compare them against the
     # case's largest coefficient
     scale = max(np.abs(np.asarray(v)).max() for v in ref["fourier"].values())

@@ -15,7 +15,7 @@ from ..errors import _is_traced
 from . import harmonic
 from .bound_mesh import bound_states
 from .geometry import pytree
-from .influence import influence, rhs, shares_bound_factor
+from .influence import influence, kinematic_incidence, rhs, shares_bound_factor
 from .loads import coefficients, forces_and_moments
 from .solve import harmonic_solve
 from .topology import case_topology
@@ -31,7 +31,8 @@ class Solution:
     Fourier coefficients (eq. 2.1 layout); gamma_wake[M, nw, nte]; force, moment [M, 3];
     coefficients / fourier / mean: dicts of [M], [M] and scalars; bound_nodes[M, Nn, 3]
     ring nodes; wake_nodes[M, Nw, 3]; wake_thrust: the thrust coefficient a rotor's inflow
-    wake was built for (eq. 15.5; equal to mean CT at the root, 0 for the freestream wake).
+    wake was built for (eq. 15.5; equal to mean CT at the root, 0 for the freestream wake);
+    incidence: the largest kinematic incidence of a collocation point (rad, eq. 7.1a).
     """
 
     time: jnp.ndarray
@@ -46,6 +47,7 @@ class Solution:
     bound_nodes: jnp.ndarray
     wake_nodes: jnp.ndarray
     wake_thrust: jnp.ndarray = 0.0
+    incidence: jnp.ndarray = 0.0
 
 
 def assemble(case, wake=None, thrust=None):
@@ -115,4 +117,5 @@ def solve_case(case, wake=None) -> Solution:
     mean = {k: v[0] for k, v in four.items()}
     return Solution(s["times"], G, harmonic.to_fourier(G, N), Gw, force, moment, coef, four,
                     mean, s["geo"]["nodes"], s["wake"],
-                    jnp.asarray(0.0) if thrust is None else thrust)
+                    jnp.asarray(0.0) if thrust is None else thrust,
+                    kinematic_incidence(case, s["geo"], s["geo_dot"]))

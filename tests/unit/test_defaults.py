@@ -64,8 +64,14 @@ def test_results_report_the_chosen_wake():
     case = plunging_wing_case(span=3.0, nc=1, ns=2, harmonics=1)
     res = f.solve(case)
     d = res.to_dict()
-    assert d["wake"] == {"model": "prescribed", "inflow": "freestream",
-                         "rows": case.wake_rows, "far_rows": 0, "far_step": 3}
+    wake = dict(d["wake"])
+    length, trunc = wake.pop("length_m"), wake.pop("truncation_estimate")
+    assert wake == {"model": "prescribed", "inflow": "freestream",
+                    "rows": case.wake_rows, "far_rows": 0, "far_step": 3}
+    # the default wake's reach (theory 6.2b): rows x dt x |v| behind the trailing edge, the
+    # plunge's mean displacement 0; its truncation below the warning's 2%
+    assert length == pytest.approx(case.wake_rows * case.dt * 1.0, rel=1e-3)
+    assert 0.0 < trunc < 0.02
     assert d["mesh"]["dt"] == pytest.approx(case.dt)
     assert d["units"]["force"] == "N" and d["units"]["omega"] == "rad/s"
     assert math.isfinite(d["mean"]["CPin"])

@@ -12,7 +12,7 @@ import numpy as np
 from ._compile import compiled
 from .core import harmonic
 from .core.geometry import MeshGeometry
-from .core.lattice import check_chord_order, check_overlap, check_panels, dot3
+from .core.lattice import check_chord_order, check_overlap, check_panels, dot3, first_bad_panels
 from .core.loads import ROTOR_COEFFICIENTS, WING_COEFFICIENTS
 from .core.topology import case_topology
 from .core.uvlm import solve_case
@@ -69,13 +69,17 @@ def check_case(case):
         if X.shape != want:
             raise FduvlmInputError(f"{where} motion", f"nodes of shape {X.shape[1:]}",
                                    f"a motion must return the nodes' shape {want[1:]}")
-        for i in range(times.size):
-            if not (np.all(np.isfinite(X[i])) and np.all(np.isfinite(Xdot[i]))):
-                raise FduvlmInputError(
-                    f"{where} geometry", f"non-finite nodes or node velocities at instance "
-                    f"{i} (t = {times[i]:.6g} s)",
-                    "all geometry parameters must be finite, and a user motion finite and "
-                    "differentiable in t over the whole period")
+        finite = (np.isfinite(X).reshape(times.size, -1).all(axis=1)
+                  & np.isfinite(Xdot).reshape(times.size, -1).all(axis=1))
+        if not finite.all():  # the first instance that is not
+            i = int(np.argmin(finite))
+            raise FduvlmInputError(
+                f"{where} geometry", f"non-finite nodes or node velocities at instance "
+                f"{i} (t = {times[i]:.6g} s)",
+                "all geometry parameters must be finite, and a user motion finite and "
+                "differentiable in t over the whole period")
+        i = first_bad_panels(X)  # every instance at once; the first bad one's error
+        if i is not None:
             check_panels(X[i], where if i == 0 else f"{where} at t = {times[i]:.6g} s")
         if isinstance(s.geometry, MeshGeometry):  # the builders' lattices are ordered
             check_chord_order(X[0], np.asarray(case.flow.velocity, dtype=float) - Xdot[0],

@@ -78,9 +78,20 @@ def grid_centroids(R):
 
 
 def _areas(X):
-    """Panel areas ``[nc, ns]`` of a concrete node grid (half the diagonals' cross product)."""
-    return 0.5 * np.linalg.norm(np.cross(X[1:, 1:] - X[:-1, :-1], X[:-1, 1:] - X[1:, :-1]),
-                                axis=-1)
+    """Panel areas ``[..., nc, ns]`` of concrete node grids ``[..., nc+1, ns+1, 3]`` (half the
+    diagonals' cross product)."""
+    c = np.cross(X[..., 1:, 1:, :] - X[..., :-1, :-1, :], X[..., :-1, 1:, :] - X[..., 1:, :-1, :])
+    return 0.5 * np.sqrt(dot3(c, c))
+
+
+def first_bad_panels(X):
+    """The first instance of node grids ``X[M, nc+1, ns+1, 3]`` that :func:`check_panels`
+    would refuse (a zero-area panel), or None: every instance in one pass."""
+    X = np.asarray(X)
+    area = _areas(X)  # [M, nc, ns]
+    scale = np.maximum(np.ptp(X.reshape(X.shape[0], -1, 3), axis=1).max(axis=1), 1e-300)
+    bad = (area <= 1e-12 * (scale**2)[:, None, None]).reshape(X.shape[0], -1).any(axis=1)
+    return int(np.argmax(bad)) if bad.any() else None
 
 
 def check_panels(X, name="surface"):

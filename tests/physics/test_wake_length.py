@@ -26,7 +26,7 @@ def _change(res, ref, key):
 
 def test_a_short_steady_wake_is_flagged_and_the_suggested_rows_are_long_enough():
     """Steady AR-6 wing (6 x 1 m, 5 deg): its default wake (one row of 50 spans) against one
-    row half a span long (the estimate 2.3%, measured 3.7%: flagged) and 2.5 spans long (0.19%
+    row half a span long (the estimate 4.8%, measured 3.7%: flagged) and 2.5 spans long (0.26%
     against 0.22%: not flagged); the estimate within a factor 2 of the measured change of CL
     at both. With the rows the warning suggests (at the same step), the estimate is the
     target's and the measured change below it."""

@@ -402,23 +402,28 @@ WAKE_TRUNCATION = 0.02  # an estimated truncation effect above this is flagged (
 WAKE_TRUNCATION_TARGET = 0.005  # the effect the suggested rows aim at
 
 
+# the constants of eq. 6.2b: wings eps = K_WING c b / (L (b + K_SPAN L)), rotors
+# eps = K_ROTOR (D / L)^2
+K_WING, K_SPAN, K_ROTOR = 0.45, 4.3, 0.011
+
+
 def _truncation(case, L, chord, extent):
     """The estimated relative effect on the loads of a wake that ends a distance ``L``
     behind the lattice (theory eq. 6.2b)."""
     if not L > 0.0:
         return float("inf")
     if case.rotor is not None:
-        return 0.011 * (2.0 * float(case.rotor.radius) / L) ** 2
-    return 0.45 * chord * extent / (L * (extent + 4.3 * L))
+        return K_ROTOR * (2.0 * float(case.rotor.radius) / L) ** 2
+    return K_WING * chord * extent / (L * (extent + K_SPAN * L))
 
 
 def _length_for(case, eps, chord, extent):
     """The wake length ``L`` at which the estimate (6.2b) equals ``eps``."""
     if case.rotor is not None:
-        return 2.0 * float(case.rotor.radius) * math.sqrt(0.011 / eps)
-    # 4.3 L^2 + b L - 0.45 c b / eps = 0
+        return 2.0 * float(case.rotor.radius) * math.sqrt(K_ROTOR / eps)
+    # the positive root of K_SPAN L^2 + b L - K_WING c b / eps = 0
     b = extent
-    return (-b + math.sqrt(b * b + 4.0 * 4.3 * 0.45 * chord * b / eps)) / (2.0 * 4.3)
+    return (-b + math.sqrt(b * b + 4.0 * K_SPAN * K_WING * chord * b / eps)) / (2.0 * K_SPAN)
 
 
 def wake_truncation(case, res):
@@ -581,12 +586,8 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
     res.extra["kinematic_incidence_deg"] = deg
     notes = (flags(perf) + reference_flags(case, [R[0] for R in res.bound_nodes])
              + incidence_flags(deg))
-    if notes:
-        import warnings
-
-        for n in notes:
-            warnings.warn(n, RuntimeWarning, stacklevel=3)
-        res.extra["warnings"] = res.extra.get("warnings", []) + notes
+    for n in notes:
+        _warn(res, n)
     prox = wake_proximity(case, res)
     if prox is not None:
         res.extra["proximity"] = prox
@@ -598,10 +599,7 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
                     "3.2a); use a free wake, move the surfaces apart or check a refinement")
             if strict:
                 raise FduvlmInputError("strict", True, note)
-            import warnings
-
-            warnings.warn(note, RuntimeWarning, stacklevel=3)
-            res.extra["warnings"] = res.extra.get("warnings", []) + [note]
+            _warn(res, note)
     trunc = wake_truncation(case, res)
     if isinstance(res.extra.get("wake"), dict):
         res.extra["wake"].update(length_m=trunc["length_m"],
@@ -610,8 +608,14 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
         note = wake_truncation_note(case, trunc)
         if strict:
             raise FduvlmInputError("wake.rows", int(case.wake_rows), note)
-        import warnings
-
-        warnings.warn(note, RuntimeWarning, stacklevel=3)
-        res.extra["warnings"] = res.extra.get("warnings", []) + [note]
+        _warn(res, note)
     return res
+
+
+def _warn(res, note):
+    """Warn with ``note`` (at the caller of :func:`solve`) and list it in results.json
+    ``warnings``."""
+    import warnings
+
+    warnings.warn(note, RuntimeWarning, stacklevel=4)
+    res.extra["warnings"] = res.extra.get("warnings", []) + [note]

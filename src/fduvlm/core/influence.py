@@ -140,21 +140,26 @@ def influence(case, top: Topology, geo, wnodes, W, share=True):
     return A, C
 
 
+def onset(case, geo_dot):
+    """The onset flow ``v_inf - xdot_i`` at every collocation point and instance
+    ``[M, P, 3]`` (eq. 7.1): the freestream and the motion, no induced velocity."""
+    return jnp.asarray(case.flow.velocity, dtype=float) - geo_dot["colloc"]
+
+
 def rhs(case, geo, geo_dot):
     """Flow tangency right-hand side ``b_i = -(v_inf - xdot_i) . n_i`` ``[M, P]`` (eq. 7.1)."""
-    v = jnp.asarray(case.flow.velocity, dtype=float) - geo_dot["colloc"]
-    return -jnp.sum(v * geo["normal"], axis=-1)
+    return -jnp.sum(onset(case, geo_dot) * geo["normal"], axis=-1)
 
 
-def kinematic_incidence(case, geo, geo_dot):
-    """The largest angle between the onset flow ``v_inf - xdot_i`` at a collocation point and
-    its panel, ``asin(|v . n| / |v|)`` over every point and instance (rad; eq. 7.1a): the
-    incidence the motion and the freestream give before any induced velocity. Points whose
-    onset speed is below 1e-3 of the largest (a rotor's hub) are left out. A diagnostic, not
-    differentiated (``stop_gradient``)."""
-    v = jax.lax.stop_gradient(jnp.asarray(case.flow.velocity, dtype=float) - geo_dot["colloc"])
-    n = jax.lax.stop_gradient(geo["normal"])
+def kinematic_incidence(case, b, geo_dot):
+    """The largest angle between the onset flow ``v = v_inf - xdot_i`` at a collocation point
+    and its panel, ``asin(|v . n| / |v|) = asin(|b_i| / |v|)`` with ``b`` the right-hand side
+    of :func:`rhs`, over every point and instance (rad; eq. 7.1a): the incidence the motion
+    and the freestream give before any induced velocity. Points whose onset speed is below
+    1e-3 of the largest (a rotor's hub) are left out. A diagnostic, not differentiated
+    (``stop_gradient``)."""
+    v = jax.lax.stop_gradient(onset(case, geo_dot))
     speed = jnp.sqrt(jnp.sum(v * v, axis=-1))
     ok = speed > 1e-3 * jnp.max(speed)
-    sin = jnp.where(ok, jnp.abs(jnp.sum(v * n, axis=-1)) / jnp.where(ok, speed, 1.0), 0.0)
+    sin = jnp.where(ok, jnp.abs(jax.lax.stop_gradient(b)) / jnp.where(ok, speed, 1.0), 0.0)
     return jnp.arcsin(jnp.clip(jnp.max(sin), 0.0, 1.0))

@@ -84,22 +84,26 @@ def _areas(X):
     return 0.5 * np.sqrt(dot3(c, c))
 
 
+def _zero_area(X):
+    """Panel areas ``[..., nc, ns]`` of node grids ``X[..., nc+1, ns+1, 3]`` and which are
+    zero: at most 1e-12 of the squared largest extent of their own grid."""
+    area = _areas(X)
+    pts = X.reshape(X.shape[:-3] + (-1, 3))
+    scale = np.maximum(np.ptp(pts, axis=-2).max(axis=-1), 1e-300)
+    return area, area <= 1e-12 * (scale**2)[..., None, None]
+
+
 def first_bad_panels(X):
     """The first instance of node grids ``X[M, nc+1, ns+1, 3]`` that :func:`check_panels`
     would refuse (a zero-area panel), or None: every instance in one pass."""
-    X = np.asarray(X)
-    area = _areas(X)  # [M, nc, ns]
-    scale = np.maximum(np.ptp(X.reshape(X.shape[0], -1, 3), axis=1).max(axis=1), 1e-300)
-    bad = (area <= 1e-12 * (scale**2)[:, None, None]).reshape(X.shape[0], -1).any(axis=1)
+    bad = _zero_area(np.asarray(X))[1].reshape(len(X), -1).any(axis=1)
     return int(np.argmax(bad)) if bad.any() else None
 
 
 def check_panels(X, name="surface"):
     """Reject zero-area panels in a concrete node array (before any solve)."""
-    X = np.asarray(X)
-    area = _areas(X)
-    scale = max(float(np.ptp(X.reshape(-1, 3), axis=0).max()), 1e-300)
-    bad = np.argwhere(area <= 1e-12 * scale**2)
+    area, zero = _zero_area(np.asarray(X))
+    bad = np.argwhere(zero)
     if bad.size:
         i, j = bad[0]
         raise FduvlmInputError(

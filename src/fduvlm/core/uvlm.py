@@ -118,4 +118,4 @@ def solve_case(case, wake=None) -> Solution:
     return Solution(s["times"], G, harmonic.to_fourier(G, N), Gw, force, moment, coef, four,
                     mean, s["geo"]["nodes"], s["wake"],
                     jnp.asarray(0.0) if thrust is None else thrust,
-                    kinematic_incidence(case, s["geo"], s["geo_dot"]))
+                    kinematic_incidence(case, s["b"], s["geo_dot"]))

@@ -884,18 +884,31 @@ ffi::Error normalwash_rings_fold_vjp_impl(ffi::ThreadPool pool,
 // segment ends a, b [..., S, 3] and the core radius squared rc2 [..., S], table [..., 7, S]
 // = a (3 rows), r0 = b - a (3 rows), l2 = rc2 |r0|^2 + 1e-60, each row contiguous -- the
 // component-major layout the kernels read, written in one pass instead of XLA's transposes.
-ffi::Error segment_table_impl(ffi::Buffer<ffi::F64> a, ffi::Buffer<ffi::F64> b,
-                              ffi::Buffer<ffi::F64> rc2, ffi::ResultBuffer<ffi::F64> out) {
+// The shapes of a table call: the ends a, b [..., S, 3], rc2 [..., S] and a table-shaped
+// array of `tcount` elements ([..., 7, S]: the table, or its cotangent, named `tname`); the
+// batch B and S, or the error that names the call and what is wrong.
+ffi::Error table_shapes(const char* name, const ffi::Buffer<ffi::F64>& a,
+                        const ffi::Buffer<ffi::F64>& b, const ffi::Buffer<ffi::F64>& rc2,
+                        size_t tcount, const char* tname, int64_t& B, int64_t& S) {
   const auto ad = a.dimensions();
   const size_t k = ad.size();
   if (k < 2 || ad[k - 1] != 3 || b.element_count() != a.element_count())
-    return ffi::Error::InvalidArgument("fduvlm segment_table: shapes a, b [..., S, 3]");
-  const int64_t S = ad[k - 2];
-  const int64_t B = S ? static_cast<int64_t>(a.element_count()) / (3 * S) : 0;
+    return ffi::Error::InvalidArgument(std::string("fduvlm ") + name +
+                                       ": shapes a, b [..., S, 3]");
+  S = ad[k - 2];
+  B = S ? static_cast<int64_t>(a.element_count()) / (3 * S) : 0;
   if (rc2.element_count() != static_cast<size_t>(B * S) ||
-      out->element_count() != static_cast<size_t>(B * 7 * S))
-    return ffi::Error::InvalidArgument("fduvlm segment_table: shapes rc2[..., S], "
-                                       "out[..., 7, S]");
+      tcount != static_cast<size_t>(B * 7 * S))
+    return ffi::Error::InvalidArgument(std::string("fduvlm ") + name +
+                                       ": shapes rc2[..., S], " + tname + "[..., 7, S]");
+  return ffi::Error::Success();
+}
+
+ffi::Error segment_table_impl(ffi::Buffer<ffi::F64> a, ffi::Buffer<ffi::F64> b,
+                              ffi::Buffer<ffi::F64> rc2, ffi::ResultBuffer<ffi::F64> out) {
+  int64_t B = 0, S = 0;
+  ffi::Error e = table_shapes("segment_table", a, b, rc2, out->element_count(), "out", B, S);
+  if (e.failure()) return e;
   for (int64_t m = 0; m < B; ++m) {
     const double* A = a.typed_data() + m * S * 3;
     const double* Bn = b.typed_data() + m * S * 3;
@@ -923,16 +936,9 @@ ffi::Error segment_table_vjp_impl(ffi::Buffer<ffi::F64> a, ffi::Buffer<ffi::F64>
                                   ffi::ResultBuffer<ffi::F64> abar,
                                   ffi::ResultBuffer<ffi::F64> bbar,
                                   ffi::ResultBuffer<ffi::F64> rbar) {
-  const auto ad = a.dimensions();
-  const size_t k = ad.size();
-  if (k < 2 || ad[k - 1] != 3 || b.element_count() != a.element_count())
-    return ffi::Error::InvalidArgument("fduvlm segment_table_vjp: shapes a, b [..., S, 3]");
-  const int64_t S = ad[k - 2];
-  const int64_t B = S ? static_cast<int64_t>(a.element_count()) / (3 * S) : 0;
-  if (rc2.element_count() != static_cast<size_t>(B * S) ||
-      tb.element_count() != static_cast<size_t>(B * 7 * S))
-    return ffi::Error::InvalidArgument("fduvlm segment_table_vjp: shapes rc2[..., S], "
-                                       "tbar[..., 7, S]");
+  int64_t B = 0, S = 0;
+  ffi::Error e = table_shapes("segment_table_vjp", a, b, rc2, tb.element_count(), "tbar", B, S);
+  if (e.failure()) return e;
   for (int64_t m = 0; m < B; ++m) {
     const double* A = a.typed_data() + m * S * 3;
     const double* Bn = b.typed_data() + m * S * 3;

@@ -7,9 +7,10 @@ the marching periodic state exactly; marching: 40 periods). The smallest N and t
 number of periods that reach it are found, and the shortest wake (whole periods of rows) with
 which the frequency solve at that N still does - the march's wake is as long as it has
 marched, at most the case's rows, so each method runs with the wake it needs; then both are
-timed: first call (with JIT compilation) and repeated call (least of 7; the compiled solve
+timed: first call (with JIT compilation) and repeated call (least of 9; the compiled solve
 against the compiled march, neither with the results and checks of the user-facing calls),
-side by side in one run.
+side by side in one run, the repeated calls of the two methods alternating (a busy machine
+slows both alike; before, each method's calls ran in a block of their own, minutes apart).
 
 Run: python benchmarks/bench_frequency_vs_marching.py
 """
@@ -19,7 +20,7 @@ import time
 
 import jax
 import numpy as np
-from _side_by_side import least  # benchmarks/_side_by_side.py
+from _side_by_side import least, timed  # benchmarks/_side_by_side.py
 
 import fduvlm as f
 from fduvlm import _compile, api
@@ -27,7 +28,7 @@ from fduvlm.cases import plunging_wing_case, rotor_case
 from fduvlm.reference import march, march_results
 
 TOL = 1e-3
-REPEAT = 7  # repeated calls: the least of 7
+REPEAT = 9  # repeated calls: the least of 9, the two methods' calls alternating
 
 
 def amp(res, name, k=1):
@@ -40,6 +41,7 @@ def freq_amp(case, name, k=1):
 
 
 def timed_frequency(case):
+    """First call of ``f.solve`` (compilation included) and the compiled solve, warmed."""
     _compile.CACHE.clear()
     jax.clear_caches()
     t0 = time.perf_counter()
@@ -49,19 +51,30 @@ def timed_frequency(case):
     # f.solve adds the results and the post-solve checks (proximity, reference, flags)
     solve = jax.jit(f.solve_case)
     jax.block_until_ready(solve(case).gamma)
-    rep = least(lambda: solve(case).gamma, REPEAT)
     r.extra["api_repeated_s"] = least(lambda: f.solve(case, validate=False), REPEAT)
-    return r, first, rep
+    return r, first, lambda: solve(case).gamma
 
 
 def timed_marching(case, periods):
+    """First call of the march (compilation included) and the march, warmed."""
     _compile.CACHE.clear()
     jax.clear_caches()
     t0 = time.perf_counter()
     r, _ = march_results(case, periods=periods, progress=False)
     first = time.perf_counter() - t0
-    rep = least(lambda: march(case, periods=periods, progress=False), REPEAT)
-    return r, first, rep
+    run = lambda: march(case, periods=periods, progress=False)  # noqa: E731
+    jax.block_until_ready(run())
+    return r, first, run
+
+
+def alternating(fa, fb, n=REPEAT):
+    """The least time of ``n`` calls of each of ``fa`` and ``fb``, called in turn (a, b, a,
+    b, ...) so that a machine that slows down or speeds up meanwhile slows both alike."""
+    ta = tb = math.inf
+    for _ in range(n):
+        ta = min(ta, timed(fa)[1])
+        tb = min(tb, timed(fb)[1])
+    return ta, tb
 
 
 def study(label, make, coef, n_exact, k=1):
@@ -92,8 +105,9 @@ def study(label, make, coef, n_exact, k=1):
         if e < TOL:
             rows_ok = rows
             break
-    rf, f_first, f_rep = timed_frequency(make(N_ok, rows_ok))
-    rm, m_first, m_rep = timed_marching(case_m, p_ok)
+    rf, f_first, f_run = timed_frequency(make(N_ok, rows_ok))
+    rm, m_first, m_run = timed_marching(case_m, p_ok)
+    f_rep, m_rep = alternating(f_run, m_run)
     print(f"  converged |{coef}_{k}|: frequency {ref_f:.6f}, marching {ref_m:.6f} "
           f"(differ by {abs(ref_f / ref_m - 1):.2e}: dG/dt spectral vs 2nd-order FD)")
     print(f"  frequency N = {N_ok}, {rows_ok} wake rows: first call {f_first:.3f} s, "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import jax
 import numpy as np
@@ -203,7 +204,8 @@ class Results:
 UNITS = {"time": "s", "period": "s", "omega": "rad/s", "dt": "s", "force": "N",
          "moment": "N m (about reference.point)", "circulation": "m^2/s",
          "coefficients": "1 (eq. 8.3-8.7)", "wall_time_s": "s", "wake_nodes": "m",
-         "kinematic_incidence_deg": "deg (theory 7.1a)"}
+         "kinematic_incidence_deg": "deg (theory 7.1a)",
+         "reverse_flow": "area_fraction 1, time_s s (theory 7.1b)"}
 
 
 def flags(perf):
@@ -235,6 +237,31 @@ def incidence_flags(deg):
             f"panel at {deg:.0f} deg (theory 7.1a): far beyond the attached flow a vortex "
             "lattice models (real flows separate from about 15-25 deg); a motion larger or "
             "faster than meant (amplitude, frequency, their units)?"]
+
+
+REVERSE_FLOW = 0.01  # a fraction of the lattice's area in reverse flow above this is flagged
+
+
+def reverse_flow_report(fractions, times):
+    """The largest fraction of the lattice's area in reverse onset flow over the instances
+    (theory 7.1b; ``fractions[M]`` from :func:`~fduvlm.core.influence.reverse_flow`), the
+    instance and its time; ``flagged`` above :data:`REVERSE_FLOW`."""
+    f = np.asarray(fractions, float).reshape(-1)
+    i = int(np.argmax(f))
+    return {"area_fraction": float(f[i]), "instance": i, "time_s": float(np.asarray(times)[i]),
+            "flagged": bool(f[i] > REVERSE_FLOW)}
+
+
+def reverse_flow_flags(rep):
+    """The warning of a flagged :func:`reverse_flow_report`."""
+    if not rep["flagged"]:
+        return []
+    return [f"the onset flow runs from the trailing edge toward the leading edge over "
+            f"{rep['area_fraction']:.1%} of the lattice's area at instance {rep['instance']} "
+            f"(t = {rep['time_s']:.4g} s; theory 7.1b): the lattice sheds its wake and holds "
+            "the Kutta condition at the trailing edge, which there is the edge the flow meets "
+            "first (a retreating blade inboard of the advance ratio's radius, a wing flown "
+            "backwards); the loads of those panels are not physical"]
 
 
 REFERENCE_RATIO = 30.0  # a reference chord this many times the lattice's (or 1/that) is flagged
@@ -581,11 +608,23 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
     if "wake" not in extra:
         extra["wake"] = wake_report(case, sol)
     res = results_from_solution(case, sol, name, extra={**flow_parameters(case), **extra})
-    # the lattice at t = 0 is the solution's first instance (numpy; no geometry re-evaluated)
-    deg = math.degrees(float(sol.incidence))
+    return post_checks(case, res, perf, float(sol.incidence), np.asarray(sol.reverse_flow),
+                       strict)
+
+
+def post_checks(case, res, perf, incidence, reverse, strict=False):
+    """The checks of a solved case's :class:`Results`, the frequency solve's and the time
+    march's alike: the performance figures ``perf`` (8.8), the reference (3.2b), the
+    kinematic ``incidence`` (rad, 7.1a), the reverse-flow fractions ``reverse[M]`` (7.1b),
+    the wake's proximity (3.2a) and length (6.2b). Each records its value in ``res.extra``
+    and warns when flagged (the wake's two raise with ``strict``). Returns ``res``."""
+    # the lattice at t = 0 is the results' first instance (numpy; no geometry re-evaluated)
+    deg = math.degrees(incidence)
     res.extra["kinematic_incidence_deg"] = deg
+    rev = reverse_flow_report(reverse, res.time)
+    res.extra["reverse_flow"] = rev
     notes = (flags(perf) + reference_flags(case, [R[0] for R in res.bound_nodes])
-             + incidence_flags(deg))
+             + incidence_flags(deg) + reverse_flow_flags(rev))
     for n in notes:
         _warn(res, n)
     prox = wake_proximity(case, res)
@@ -604,6 +643,9 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
     if isinstance(res.extra.get("wake"), dict):
         res.extra["wake"].update(length_m=trunc["length_m"],
                                  truncation_estimate=trunc["truncation_estimate"])
+    else:
+        res.extra["wake"] = {"length_m": trunc["length_m"],
+                             "truncation_estimate": trunc["truncation_estimate"]}
     if trunc["flagged"]:
         note = wake_truncation_note(case, trunc)
         if strict:
@@ -613,9 +655,15 @@ def checked_results(case, sol, name="case", extra=None, strict=False):
 
 
 def _warn(res, note):
-    """Warn with ``note`` (at the caller of :func:`solve`) and list it in results.json
+    """Warn with ``note`` (at the user's call: the first frame outside this package, the
+    caller of :func:`solve`, ``march_results`` or the CLI) and list it in results.json
     ``warnings``."""
+    import sys
     import warnings
 
-    warnings.warn(note, RuntimeWarning, stacklevel=4)
+    here = str(Path(__file__).resolve().parent)
+    level, frame = 2, sys._getframe(1)  # stacklevel 2: the caller of _warn
+    while frame is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(here):
+        level, frame = level + 1, frame.f_back
+    warnings.warn(note, RuntimeWarning, stacklevel=level)
     res.extra["warnings"] = res.extra.get("warnings", []) + [note]

@@ -102,3 +102,77 @@ def test_a_kinematic_incidence_beyond_attached_flow_is_flagged():
     np.testing.assert_allclose(fast.extra["kinematic_incidence_deg"], np.degrees(np.arctan(2.0)),
                                rtol=1e-6)  # 63.4 deg
     assert notes
+
+
+def _edgewise(mu, pitch=0.0):
+    """2-blade edgewise rotor (R = 1 m, cut-out 0.2 R, 8 uniform strips a blade, untwisted,
+    pitch 0: the chord lies in the disk plane), N = 2, with an axial inflow of 1 m/s."""
+    from fduvlm.cases import rotor_case
+
+    c = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=pitch, omega=20.0, advance_ratio=mu,
+                   flow="edgewise", nc=2, ns=8, harmonics=2, rows=27,
+                   dt=2 * np.pi / 20.0 / 27)
+    return c.replace(flow=f.Flow((mu * 20.0, 0.0, -1.0), c.flow.density), inflow="freestream")
+
+
+def _expected_reverse(case, res):
+    """Eq. 7.1b by hand: a strip of blade k is in reverse flow where its speed about the axis,
+    Omega r (r its collocation radius, the strip's middle), is below the freestream's
+    component against its chord, -V . c_hat with c_hat = -(e_z x e_r) (the leading edge
+    leads), e_r the blade's direction at the instance; area fraction over both blades."""
+    V = np.asarray(case.flow.velocity, float)
+    omega = float(case.omega)
+    r = 0.2 + 0.1 * (np.arange(8) + 0.5)
+    out = []
+    for i in range(len(res.time)):
+        n = 0
+        for R in res.bound_nodes:
+            R = np.asarray(R[i], float)
+            e_r = R[0, -1] - R[0, 0]
+            e_r /= np.linalg.norm(e_r)
+            c_hat = -np.cross([0.0, 0.0, 1.0], e_r)
+            n += int(np.sum(omega * r + V @ c_hat < 0.0))
+        out.append(n / 16)
+    return np.array(out)
+
+
+def test_reverse_flow_is_measured_and_flagged():
+    """Theory 7.1b: the fraction of the lattice in reverse onset flow at every instance equals
+    the count of strips where Omega r < -V . c_hat (none at mu 0.1 and 0.2 with a cut-out of
+    0.2 R; at mu 0.45 the two inboard strips of the retreating blade, 1/8 of the lattice, near
+    psi = 270 deg); flagged above 1% with the instance in the warning, and the same report on
+    the time-marching twin's results. A wing flown backwards (freestream from behind) is in
+    reverse flow everywhere."""
+    import jax
+
+    from fduvlm.core.harmonic import instance_times
+    from fduvlm.core.uvlm import onset_diagnostics
+    from fduvlm.reference import march_results
+
+    def run(fn, *a, **kw):
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            out = fn(*a, **kw)
+        return out, [str(x.message) for x in w if "leading edge over" in str(x.message)]
+
+    for mu in (0.1, 0.2):
+        res, notes = run(f.solve, _edgewise(mu))
+        assert res.extra["reverse_flow"]["area_fraction"] == 0.0 and not notes
+    case = _edgewise(0.45)
+    res, notes = run(f.solve, case)
+    times = instance_times(case.harmonics, case.omega)
+    frac = np.asarray(jax.jit(onset_diagnostics)(case, times)[1])
+    np.testing.assert_allclose(frac, _expected_reverse(case, res), rtol=1e-12, atol=1e-15)
+    rep = res.extra["reverse_flow"]
+    assert rep["flagged"] and rep["area_fraction"] == pytest.approx(0.125, rel=1e-12)
+    assert frac[rep["instance"]] == pytest.approx(frac.max(), rel=1e-12)
+    assert notes and notes[0] in res.extra["warnings"]
+    assert f"instance {rep['instance']}" in notes[0]
+    (mres, _), mnotes = run(march_results, case, periods=2)
+    mrep = mres.extra["reverse_flow"]
+    assert mrep["flagged"] and mnotes
+    assert mrep["area_fraction"] == pytest.approx(_expected_reverse(case, mres).max(), rel=1e-12)
+    back = steady_wing_case(span=6.0, chord=1.0, nc=2, ns=4, velocity=(-10.0, 0.0, 0.0))
+    bres, bnotes = run(f.solve, back)
+    assert bres.extra["reverse_flow"]["area_fraction"] == pytest.approx(1.0, rel=1e-12)
+    assert bnotes

@@ -24,6 +24,8 @@ def test_builtin_case_regression(name):
     # nor is its kinematic incidence (7.1a)
     assert r.extra["kinematic_incidence_deg"] < 50.0
     assert not any("meets a panel" in n for n in r.extra.get("warnings", []))
+    # nor is any of its lattice in reverse flow (7.1b)
+    assert r.extra["reverse_flow"]["area_fraction"] == 0.0
     # coefficients that vanish by symmetry are round-off (~1e-12); compare them against the
     # case's largest coefficient
     scale = max(np.abs(np.asarray(v)).max() for v in ref["fourier"].values())

@@ -50,6 +50,19 @@ def ring_centroids(top: Topology, nodes):
     return jnp.concatenate(out, axis=-2)
 
 
+def ring_chords(top: Topology, nodes):
+    """Chord vector of every bound ring ``[..., P, 3]``, from the midpoint of its leading
+    edge to that of its trailing edge (the row ``i`` edge to the row ``i + 1`` edge of the
+    ring grid, eq. 7.1b), from the ring nodes ``[..., Nn, 3]``."""
+    out = []
+    for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True):
+        R = nodes[..., sl, :].reshape(nodes.shape[:-2] + (nc + 1, ns + 1, 3))
+        edge = 0.5 * (R[..., :, :-1, :] + R[..., :, 1:, :])  # [.., nc+1, ns, 3]
+        out.append((edge[..., 1:, :, :] - edge[..., :-1, :, :]).reshape(
+            nodes.shape[:-2] + (-1, 3)))
+    return jnp.concatenate(out, axis=-2)
+
+
 def load_fractions(case):
     """Where each bound segment's load is evaluated, as a fraction of the way from its
     start to its end, ``[S]`` (numpy, static; eq. 8.1a): a spanwise segment of strip j at

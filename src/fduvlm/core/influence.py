@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 
 from .biot_savart import induced_velocity, ring_normalwash
+from .bound_mesh import ring_chords
 from .geometry import MIRROR
 from .topology import Topology, segments
 
@@ -163,3 +164,21 @@ def kinematic_incidence(case, b, geo_dot):
     ok = speed > 1e-3 * jnp.max(speed)
     sin = jnp.where(ok, jnp.abs(jax.lax.stop_gradient(b)) / jnp.where(ok, speed, 1.0), 0.0)
     return jnp.arcsin(jnp.clip(jnp.max(sin), 0.0, 1.0))
+
+
+def reverse_flow(case, top: Topology, geo, geo_dot):
+    """The fraction of the lattice's area in reverse flow at every instance ``[M]`` (eq.
+    7.1b): the panels whose onset flow ``v = v_inf - xdot`` (at the collocation point; no
+    induced velocity) runs from the trailing edge toward the leading edge, ``v . c < 0``
+    with ``c`` the ring's chord vector (:func:`~fduvlm.core.bound_mesh.ring_chords`), points
+    whose onset speed is below 1e-3 of the largest left out (a rotor's hub). There the
+    lattice's trailing edge, where the wake is shed and the Kutta condition holds, is the
+    edge the flow meets first: a retreating blade inboard of ``mu R``, a wing flown
+    backwards. A diagnostic, not differentiated (``stop_gradient``)."""
+    v = jax.lax.stop_gradient(onset(case, geo_dot))
+    c = ring_chords(top, jax.lax.stop_gradient(geo["nodes"]))
+    area = jax.lax.stop_gradient(geo["area"])
+    speed = jnp.sqrt(jnp.sum(v * v, axis=-1))
+    ok = speed > 1e-3 * jnp.max(speed)
+    rev = ok & (jnp.sum(v * c, axis=-1) < 0.0)
+    return jnp.sum(jnp.where(rev, area, 0.0), axis=-1) / jnp.sum(area, axis=-1)

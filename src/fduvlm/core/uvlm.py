@@ -15,7 +15,7 @@ from ..errors import _is_traced
 from . import harmonic
 from .bound_mesh import bound_states
 from .geometry import pytree
-from .influence import influence, kinematic_incidence, rhs, shares_bound_factor
+from .influence import influence, kinematic_incidence, reverse_flow, rhs, shares_bound_factor
 from .loads import coefficients, forces_and_moments
 from .solve import harmonic_solve
 from .topology import case_topology
@@ -32,7 +32,8 @@ class Solution:
     coefficients / fourier / mean: dicts of [M], [M] and scalars; bound_nodes[M, Nn, 3]
     ring nodes; wake_nodes[M, Nw, 3]; wake_thrust: the thrust coefficient a rotor's inflow
     wake was built for (eq. 15.5; equal to mean CT at the root, 0 for the freestream wake);
-    incidence: the largest kinematic incidence of a collocation point (rad, eq. 7.1a).
+    incidence: the largest kinematic incidence of a collocation point (rad, eq. 7.1a);
+    reverse_flow[M]: the fraction of the lattice's area in reverse onset flow (eq. 7.1b).
     """
 
     time: jnp.ndarray
@@ -48,6 +49,7 @@ class Solution:
     wake_nodes: jnp.ndarray
     wake_thrust: jnp.ndarray = 0.0
     incidence: jnp.ndarray = 0.0
+    reverse_flow: jnp.ndarray = 0.0
 
 
 def assemble(case, wake=None, thrust=None):
@@ -118,4 +120,15 @@ def solve_case(case, wake=None) -> Solution:
     return Solution(s["times"], G, harmonic.to_fourier(G, N), Gw, force, moment, coef, four,
                     mean, s["geo"]["nodes"], s["wake"],
                     jnp.asarray(0.0) if thrust is None else thrust,
-                    kinematic_incidence(case, s["b"], s["geo_dot"]))
+                    kinematic_incidence(case, s["b"], s["geo_dot"]),
+                    reverse_flow(case, top, s["geo"], s["geo_dot"]))
+
+
+def onset_diagnostics(case, times):
+    """The kinematic incidence (eq. 7.1a) and the reverse-flow fractions ``[M]`` (eq. 7.1b)
+    of the lattice at ``times[M]``, without a solve: the time-marching twin's results take
+    them here (jit-able; :func:`solve_case` computes them with its own lattice)."""
+    top = case_topology(case)
+    geo, geo_dot = bound_states(case, times)
+    return (kinematic_incidence(case, rhs(case, geo, geo_dot), geo_dot),
+            reverse_flow(case, top, geo, geo_dot))

@@ -37,6 +37,7 @@ from ..core.kinematics import positions_and_velocities, same_rigid_motion
 from ..core.loads import coefficients, forces_and_moments
 from ..core.solve import lu_perm, lu_solve
 from ..core.topology import case_topology, join_grids, segments, wake_grids
+from ..core.uvlm import onset_diagnostics
 from ..core.wake import trailing_edge
 from ..errors import FduvlmInputError, check_choice, check_int, check_ramp_periods
 
@@ -261,7 +262,12 @@ def _period_loads(c, times, wake_nodes, G, Gw):
     return forces_and_moments(c, top, geo, geo_dot, wake_nodes, G, Gw, Gdot)
 
 
-def march_results(case, name="case", dgdt: str = "spectral", **kw):
+@jax.jit
+def _onset(c, times):
+    return onset_diagnostics(c, times)
+
+
+def march_results(case, name="case", dgdt: str = "spectral", strict=False, **kw):
     """Run :func:`march` and return the same :class:`~fduvlm.api.Results` as the frequency
     method: ``time``/``coefficients`` for the last period, ``fourier`` a least-squares fit of
     the last period with ``case.harmonics`` harmonics (12.5).
@@ -270,8 +276,12 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     derivative of its periodic circulation samples (12.2a), the frequency method's own
     derivative, so that the two differ only where their circulation and wake differ;
     "backward" keeps the loads of the march itself (12.2).
+
+    The results get the frequency solve's checks (:func:`~fduvlm.api.post_checks`) over the
+    last period's steps: performance figures, reference, kinematic incidence, reverse flow,
+    the wake's proximity and length (``strict``: the wake's two raise).
     """
-    from ..api import UNITS, build_results, performance
+    from ..api import UNITS, build_results, performance, post_checks
 
     check_choice("solver.dgdt", dgdt, ("spectral", "backward"))
     check_ramp_periods(kw.get("ramp_periods", 0.0), kw.get("periods", 5), dgdt == "spectral")
@@ -303,6 +313,8 @@ def march_results(case, name="case", dgdt: str = "spectral", **kw):
     perf = performance(case, res.mean)
     if perf:
         res.extra["performance"] = perf
+    inc, rev = _onset(c, jnp.asarray(t_last))
+    post_checks(c, res, perf, float(inc), np.asarray(rev), strict)
     res.wall_time_s = {"total": time.perf_counter() - t0,
                        "compile": mr.wall_time_s["compile"],
                        "solve": mr.wall_time_s["total"] - mr.wall_time_s["compile"]}

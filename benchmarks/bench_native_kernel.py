@@ -36,6 +36,20 @@ def best(fn, n=REPEATS):
     return min(ts)
 
 
+def alternating(fa, fb, n):
+    """The least time of ``n`` calls of each of ``fa`` and ``fb``, called in turn."""
+    jax.block_until_ready(fa())
+    jax.block_until_ready(fb())
+    ta = tb = float("inf")
+    for _ in range(n):
+        for fn, k in ((fa, 0), (fb, 1)):
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn())
+            dt = time.perf_counter() - t0
+            ta, tb = (min(ta, dt), tb) if k == 0 else (ta, min(tb, dt))
+    return ta, tb
+
+
 def both(make):
     """``(t_native, t_jax, out_native, out_jax)`` for ``make() -> thunk`` traced each way,
     alternating twice."""
@@ -189,6 +203,11 @@ def solves():
         gn, gx, _, _ = both(grad_make)
         print(f"  {name}: gradient native {gn * 1e3:8.1f} ms ({gn / tn:5.2f}x its solve), "
               f"JAX {gx * 1e3:8.1f} ms ({gx / tx:5.2f}x its solve)")
+        # the ratio the target names, its two calls alternating (solve, gradient, solve, ...)
+        # so that both are timed under the same load
+        ts, tg = alternating(solve_make(), grad_make(), 3 * REPEATS)
+        print(f"  {name}: gradient / solve, calls alternating: {tg * 1e3:.1f} / "
+              f"{ts * 1e3:.1f} ms = {tg / ts:.2f}x (target <= 3)")
 
 
 if __name__ == "__main__":

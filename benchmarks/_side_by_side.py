@@ -21,6 +21,19 @@ def least(fn, n=7):
     return min(timed(fn)[1] for _ in range(n))
 
 
+def alternating(fa, fb, n=7):
+    """The least time of ``n`` calls of each of ``fa`` and ``fb`` (both called once first, to
+    warm them), called in turn (a, b, a, b, ...) so that a machine that slows down or speeds
+    up meanwhile slows both alike."""
+    jax.block_until_ready(fa())
+    jax.block_until_ready(fb())
+    ta = tb = math.inf
+    for _ in range(n):
+        ta = min(ta, timed(fa)[1])
+        tb = min(tb, timed(fb)[1])
+    return ta, tb
+
+
 def side_by_side(cases, fns, repeats=5):
     """``(best, out)``: ``best[variant, name]`` the least time of ``fns[name](cases[variant])``
     over ``repeats`` alternating calls, ``out[variant]`` the tuple of the first outputs."""

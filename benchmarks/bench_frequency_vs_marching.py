@@ -20,7 +20,7 @@ import time
 
 import jax
 import numpy as np
-from _side_by_side import least, timed  # benchmarks/_side_by_side.py
+from _side_by_side import alternating, least  # benchmarks/_side_by_side.py
 
 import fduvlm as f
 from fduvlm import _compile, api
@@ -62,19 +62,7 @@ def timed_marching(case, periods):
     t0 = time.perf_counter()
     r, _ = march_results(case, periods=periods, progress=False)
     first = time.perf_counter() - t0
-    run = lambda: march(case, periods=periods, progress=False)  # noqa: E731
-    jax.block_until_ready(run())
-    return r, first, run
-
-
-def alternating(fa, fb, n=REPEAT):
-    """The least time of ``n`` calls of each of ``fa`` and ``fb``, called in turn (a, b, a,
-    b, ...) so that a machine that slows down or speeds up meanwhile slows both alike."""
-    ta = tb = math.inf
-    for _ in range(n):
-        ta = min(ta, timed(fa)[1])
-        tb = min(tb, timed(fb)[1])
-    return ta, tb
+    return r, first, lambda: march(case, periods=periods, progress=False)
 
 
 def study(label, make, coef, n_exact, k=1):
@@ -107,7 +95,7 @@ def study(label, make, coef, n_exact, k=1):
             break
     rf, f_first, f_run = timed_frequency(make(N_ok, rows_ok))
     rm, m_first, m_run = timed_marching(case_m, p_ok)
-    f_rep, m_rep = alternating(f_run, m_run)
+    f_rep, m_rep = alternating(f_run, m_run, REPEAT)
     print(f"  converged |{coef}_{k}|: frequency {ref_f:.6f}, marching {ref_m:.6f} "
           f"(differ by {abs(ref_f / ref_m - 1):.2e}: dG/dt spectral vs 2nd-order FD)")
     print(f"  frequency N = {N_ok}, {rows_ok} wake rows: first call {f_first:.3f} s, "

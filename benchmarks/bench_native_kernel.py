@@ -14,6 +14,7 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _side_by_side import alternating  # benchmarks/_side_by_side.py
 
 import fduvlm  # noqa: F401  (float64)
 from fduvlm.cases import builtin_case_path, load_case, plunging_wing_case, rotor_case
@@ -34,20 +35,6 @@ def best(fn, n=REPEATS):
         jax.block_until_ready(fn())
         ts.append(time.perf_counter() - t0)
     return min(ts)
-
-
-def alternating(fa, fb, n):
-    """The least time of ``n`` calls of each of ``fa`` and ``fb``, called in turn."""
-    jax.block_until_ready(fa())
-    jax.block_until_ready(fb())
-    ta = tb = float("inf")
-    for _ in range(n):
-        for fn, k in ((fa, 0), (fb, 1)):
-            t0 = time.perf_counter()
-            jax.block_until_ready(fn())
-            dt = time.perf_counter() - t0
-            ta, tb = (min(ta, dt), tb) if k == 0 else (ta, min(tb, dt))
-    return ta, tb
 
 
 def both(make):

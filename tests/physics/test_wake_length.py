@@ -104,12 +104,12 @@ def test_a_kinematic_incidence_beyond_attached_flow_is_flagged():
     assert notes
 
 
-def _edgewise(mu, pitch=0.0):
+def _edgewise(mu):
     """2-blade edgewise rotor (R = 1 m, cut-out 0.2 R, 8 uniform strips a blade, untwisted,
     pitch 0: the chord lies in the disk plane), N = 2, with an axial inflow of 1 m/s."""
     from fduvlm.cases import rotor_case
 
-    c = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=pitch, omega=20.0, advance_ratio=mu,
+    c = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.0, omega=20.0, advance_ratio=mu,
                    flow="edgewise", nc=2, ns=8, harmonics=2, rows=27,
                    dt=2 * np.pi / 20.0 / 27)
     return c.replace(flow=f.Flow((mu * 20.0, 0.0, -1.0), c.flow.density), inflow="freestream")
@@ -146,7 +146,7 @@ def test_reverse_flow_is_measured_and_flagged():
     import jax
 
     from fduvlm.core.harmonic import instance_times
-    from fduvlm.core.uvlm import onset_diagnostics
+    from fduvlm.core.uvlm import diagnostics_at
     from fduvlm.reference import march_results
 
     def run(fn, *a, **kw):
@@ -161,7 +161,7 @@ def test_reverse_flow_is_measured_and_flagged():
     case = _edgewise(0.45)
     res, notes = run(f.solve, case)
     times = instance_times(case.harmonics, case.omega)
-    frac = np.asarray(jax.jit(onset_diagnostics)(case, times)[1])
+    frac = np.asarray(jax.jit(diagnostics_at)(case, times)[1])
     np.testing.assert_allclose(frac, _expected_reverse(case, res), rtol=1e-12, atol=1e-15)
     rep = res.extra["reverse_flow"]
     assert rep["flagged"] and rep["area_fraction"] == pytest.approx(0.125, rel=1e-12)

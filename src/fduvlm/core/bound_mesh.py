@@ -40,27 +40,32 @@ def bound_states(case, times):
     return jax.vmap(one)(times)
 
 
+def _per_ring(top: Topology, nodes, fn):
+    """``fn`` of each surface's ring-node grid ``[..., nc+1, ns+1, 3]`` (one value ``[...,
+    nc, ns, 3]`` a ring), the surfaces' rings concatenated ``[..., P, 3]``, from the ring
+    nodes ``[..., Nn, 3]``."""
+    lead = nodes.shape[:-2]
+    return jnp.concatenate(
+        [fn(nodes[..., sl, :].reshape(lead + (nc + 1, ns + 1, 3))).reshape(lead + (-1, 3))
+         for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True)], axis=-2)
+
+
 def ring_centroids(top: Topology, nodes):
     """Centroid of every bound ring ``[..., P, 3]`` (the mean of its four corners) from the
     ring nodes ``[..., Nn, 3]``: positions, or velocities (it is linear)."""
-    out = []
-    for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True):
-        R = nodes[..., sl, :].reshape(nodes.shape[:-2] + (nc + 1, ns + 1, 3))
-        out.append(grid_centroids(R).reshape(nodes.shape[:-2] + (-1, 3)))
-    return jnp.concatenate(out, axis=-2)
+    return _per_ring(top, nodes, grid_centroids)
+
+
+def _chords(R):
+    edge = 0.5 * (R[..., :, :-1, :] + R[..., :, 1:, :])  # the rows' edge midpoints [.., nc+1, ns]
+    return edge[..., 1:, :, :] - edge[..., :-1, :, :]
 
 
 def ring_chords(top: Topology, nodes):
     """Chord vector of every bound ring ``[..., P, 3]``, from the midpoint of its leading
     edge to that of its trailing edge (the row ``i`` edge to the row ``i + 1`` edge of the
     ring grid, eq. 7.1b), from the ring nodes ``[..., Nn, 3]``."""
-    out = []
-    for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True):
-        R = nodes[..., sl, :].reshape(nodes.shape[:-2] + (nc + 1, ns + 1, 3))
-        edge = 0.5 * (R[..., :, :-1, :] + R[..., :, 1:, :])  # [.., nc+1, ns, 3]
-        out.append((edge[..., 1:, :, :] - edge[..., :-1, :, :]).reshape(
-            nodes.shape[:-2] + (-1, 3)))
-    return jnp.concatenate(out, axis=-2)
+    return _per_ring(top, nodes, _chords)
 
 
 def load_fractions(case):

@@ -152,6 +152,15 @@ def rhs(case, geo, geo_dot):
     return -jnp.sum(onset(case, geo_dot) * geo["normal"], axis=-1)
 
 
+def _moving_onset(case, geo_dot):
+    """The onset flow ``v [M, P, 3]`` (:func:`onset`, ``stop_gradient``), its speed and which
+    points the diagnostics (7.1a, 7.1b) take: those whose onset speed is above 1e-3 of the
+    largest (a rotor's hub is left out)."""
+    v = jax.lax.stop_gradient(onset(case, geo_dot))
+    speed = jnp.sqrt(jnp.sum(v * v, axis=-1))
+    return v, speed, speed > 1e-3 * jnp.max(speed)
+
+
 def kinematic_incidence(case, b, geo_dot):
     """The largest angle between the onset flow ``v = v_inf - xdot_i`` at a collocation point
     and its panel, ``asin(|v . n| / |v|) = asin(|b_i| / |v|)`` with ``b`` the right-hand side
@@ -159,11 +168,15 @@ def kinematic_incidence(case, b, geo_dot):
     and the freestream give before any induced velocity. Points whose onset speed is below
     1e-3 of the largest (a rotor's hub) are left out. A diagnostic, not differentiated
     (``stop_gradient``)."""
-    v = jax.lax.stop_gradient(onset(case, geo_dot))
-    speed = jnp.sqrt(jnp.sum(v * v, axis=-1))
-    ok = speed > 1e-3 * jnp.max(speed)
+    _, speed, ok = _moving_onset(case, geo_dot)
     sin = jnp.where(ok, jnp.abs(jax.lax.stop_gradient(b)) / jnp.where(ok, speed, 1.0), 0.0)
     return jnp.arcsin(jnp.clip(jnp.max(sin), 0.0, 1.0))
+
+
+def onset_diagnostics(case, top: Topology, geo, geo_dot, b):
+    """The kinematic incidence (eq. 7.1a) and the reverse-flow fractions ``[M]`` (eq. 7.1b)
+    of the lattice ``geo`` moving at ``geo_dot``, ``b`` its right-hand side (:func:`rhs`)."""
+    return kinematic_incidence(case, b, geo_dot), reverse_flow(case, top, geo, geo_dot)
 
 
 def reverse_flow(case, top: Topology, geo, geo_dot):
@@ -175,10 +188,8 @@ def reverse_flow(case, top: Topology, geo, geo_dot):
     lattice's trailing edge, where the wake is shed and the Kutta condition holds, is the
     edge the flow meets first: a retreating blade inboard of ``mu R``, a wing flown
     backwards. A diagnostic, not differentiated (``stop_gradient``)."""
-    v = jax.lax.stop_gradient(onset(case, geo_dot))
+    v, _, ok = _moving_onset(case, geo_dot)
     c = ring_chords(top, jax.lax.stop_gradient(geo["nodes"]))
     area = jax.lax.stop_gradient(geo["area"])
-    speed = jnp.sqrt(jnp.sum(v * v, axis=-1))
-    ok = speed > 1e-3 * jnp.max(speed)
     rev = ok & (jnp.sum(v * c, axis=-1) < 0.0)
     return jnp.sum(jnp.where(rev, area, 0.0), axis=-1) / jnp.sum(area, axis=-1)

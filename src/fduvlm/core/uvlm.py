@@ -15,7 +15,7 @@ from ..errors import _is_traced
 from . import harmonic
 from .bound_mesh import bound_states
 from .geometry import pytree
-from .influence import influence, kinematic_incidence, reverse_flow, rhs, shares_bound_factor
+from .influence import influence, onset_diagnostics, rhs, shares_bound_factor
 from .loads import coefficients, forces_and_moments
 from .solve import harmonic_solve
 from .topology import case_topology
@@ -120,15 +120,12 @@ def solve_case(case, wake=None) -> Solution:
     return Solution(s["times"], G, harmonic.to_fourier(G, N), Gw, force, moment, coef, four,
                     mean, s["geo"]["nodes"], s["wake"],
                     jnp.asarray(0.0) if thrust is None else thrust,
-                    kinematic_incidence(case, s["b"], s["geo_dot"]),
-                    reverse_flow(case, top, s["geo"], s["geo_dot"]))
+                    *onset_diagnostics(case, top, s["geo"], s["geo_dot"], s["b"]))
 
 
-def onset_diagnostics(case, times):
-    """The kinematic incidence (eq. 7.1a) and the reverse-flow fractions ``[M]`` (eq. 7.1b)
-    of the lattice at ``times[M]``, without a solve: the time-marching twin's results take
-    them here (jit-able; :func:`solve_case` computes them with its own lattice)."""
-    top = case_topology(case)
+def diagnostics_at(case, times):
+    """:func:`~fduvlm.core.influence.onset_diagnostics` of the lattice at ``times[M]``,
+    without a solve: the time-marching twin's results take them here (jit-able;
+    :func:`solve_case` takes them from its own lattice)."""
     geo, geo_dot = bound_states(case, times)
-    return (kinematic_incidence(case, rhs(case, geo, geo_dot), geo_dot),
-            reverse_flow(case, top, geo, geo_dot))
+    return onset_diagnostics(case, case_topology(case), geo, geo_dot, rhs(case, geo, geo_dot))

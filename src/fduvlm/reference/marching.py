@@ -37,7 +37,7 @@ from ..core.kinematics import positions_and_velocities, same_rigid_motion
 from ..core.loads import coefficients, forces_and_moments
 from ..core.solve import lu_perm, lu_solve
 from ..core.topology import case_topology, join_grids, segments, wake_grids
-from ..core.uvlm import onset_diagnostics
+from ..core.uvlm import diagnostics_at
 from ..core.wake import trailing_edge
 from ..errors import FduvlmInputError, check_choice, check_int, check_ramp_periods
 
@@ -262,9 +262,7 @@ def _period_loads(c, times, wake_nodes, G, Gw):
     return forces_and_moments(c, top, geo, geo_dot, wake_nodes, G, Gw, Gdot)
 
 
-@jax.jit
-def _onset(c, times):
-    return onset_diagnostics(c, times)
+_diagnostics = jax.jit(diagnostics_at)
 
 
 def march_results(case, name="case", dgdt: str = "spectral", strict=False, **kw):
@@ -313,7 +311,7 @@ def march_results(case, name="case", dgdt: str = "spectral", strict=False, **kw)
     perf = performance(case, res.mean)
     if perf:
         res.extra["performance"] = perf
-    inc, rev = _onset(c, jnp.asarray(t_last))
+    inc, rev = _diagnostics(c, jnp.asarray(t_last))
     post_checks(c, res, perf, float(inc), np.asarray(rev), strict)
     res.wall_time_s = {"total": time.perf_counter() - t0,
                        "compile": mr.wall_time_s["compile"],

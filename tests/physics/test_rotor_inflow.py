@@ -5,12 +5,13 @@ implicit-function gradients; the rule that picks the model; no in-plane wake in 
 import math
 
 import jax
+import jax.numpy as jnp
 import pytest
 
 import fduvlm as f
 from fduvlm.analytic import bemt_thrust_coefficient
 from fduvlm.cases import plunging_wing_case, rotor_case
-from fduvlm.core import inflow
+from fduvlm.core import inflow, uvlm
 from fduvlm.errors import FduvlmInputError
 from fduvlm.reference import march
 
@@ -124,6 +125,15 @@ def test_inflow_wake_is_consistent_and_differentiable():
     g = jax.grad(lambda p: ct(p)[0])(p0)
     fd = (ct(p0 + h)[0] - ct(p0 - h)[0]) / (2 * h)
     assert abs(float(g) - float(fd)) < 1e-6 * abs(float(fd))
+    # the answer is the secant's last solve, not a solve after the loop: it equals the solve
+    # on the wake of its own thrust, and forward mode (the custom JVP) equals reverse mode
+    sol = jax.jit(f.solve_case)(case_of(p0))
+    again = jax.jit(uvlm.solve_at)(case_of(p0), None, sol.wake_thrust)
+    scale = float(jnp.max(jnp.abs(again.gamma)))
+    assert float(jnp.max(jnp.abs(sol.gamma - again.gamma))) < 1e-13 * scale
+    assert abs(float(sol.mean["CT"] - again.mean["CT"])) < 1e-15
+    fwd = jax.jit(jax.jacfwd(lambda p: ct(p)[0]))(p0)
+    assert abs(float(fwd) - float(g)) < 1e-12 * abs(float(g))
 
 
 def test_auto_rule_picks_the_wake_model():

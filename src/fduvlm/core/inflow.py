@@ -283,49 +283,88 @@ def far_weight(case):
 # --- the consistent thrust (eq. 15.5) -----------------------------------------------------
 
 
-def wake_thrust(case, tol=1e-12, maxiter=30):
-    """The root ``c`` of ``g(c) = c - CT(c)`` (eq. 15.5): secant iterations from a blade
-    loading ``c / sigma = 0.06``, each step kept within a factor 4 of the last (the thrust
-    stays positive: an in-plane wake, c <= 0, is the degenerate case this model replaces),
-    in a ``lax.while_loop``; derivatives by the implicit function
-    theorem (``lax.custom_root``: one scalar tangent ``dg/dc`` per pass)."""
-    from .uvlm import solve_case
+TOL, MAXITER = 1e-12, 30  # the thrust root's tolerance on |g| / max(|c|, 1e-6) and steps
 
-    times = harmonic.instance_times(case.harmonics, case.omega)
 
-    def ct(c):
-        return solve_case(case, wake=inflow_wake(case, times, c)).mean["CT"]
+def _secant(g, c0, aux0, tol=TOL, maxiter=MAXITER):
+    """``(c, aux)``: the secant iterations of eq. 15.5 on ``g(c) -> (g, aux)`` from ``c0``,
+    each step kept within a factor 4 of the last (the thrust stays positive: an in-plane
+    wake, c <= 0, is the degenerate case this model replaces), in a ``lax.while_loop``;
+    ``aux`` is the auxiliary output of the last evaluation (``aux0``: its zeros).
 
+    Every evaluation of ``g`` - a whole solve - sits in the loop body, so that the program
+    holds one copy of the solve, not three (the start and the fixed-point step were evaluated
+    before the loop: a rotor's program was 2.6x larger, its tracing and compilation as much
+    slower): trip 0 evaluates c0, trip 1 the fixed-point step c1 = clip(c0 - g0) = CT(c0),
+    every later trip a secant step from the last two."""
+    def cond(s):
+        c_a, f_a, c_b, f_b, k, _ = s
+        return (k < 2) | ((k < maxiter + 2)
+                          & (jnp.abs(f_b) > tol * jnp.maximum(jnp.abs(c_b), 1e-6)))
+
+    def body(s):
+        c_a, f_a, c_b, f_b, k, _ = s
+        den = f_b - f_a
+        safe = jnp.abs(den) > 1e-300
+        step = jnp.where(safe, c_b - f_b * (c_b - c_a) / jnp.where(safe, den, 1.0),
+                         c_b - f_b)
+        c_n = jnp.where(k == 0, c_b, jnp.where(k == 1, c_b - f_b, step))
+        c_n = jnp.clip(c_n, 0.25 * c_b, 4.0 * c_b)  # thrust stays positive
+        f_n, aux = g(c_n)
+        return c_b, f_b, c_n, f_n, k + 1, aux
+
+    zero = jnp.zeros_like(c0)
+    out = jax.lax.while_loop(cond, body, (zero, zero, c0, zero, jnp.asarray(0), aux0))
+    return out[2], out[5]
+
+
+def _start(case):
+    """The secant's start ``c0 = 0.06 sigma`` (eq. 15.5), no derivative."""
+    return jax.lax.stop_gradient(START_LOADING * solidity(case))
+
+
+def _ct(case, c):
+    """The solution on the inflow wake built for the thrust coefficient ``c`` (eq. 15.1;
+    its ``wake_thrust`` is ``c``)."""
+    from .uvlm import solve_at
+
+    return solve_at(case, None, c)
+
+
+def wake_thrust(case, tol=TOL, maxiter=MAXITER):
+    """The root ``c`` of ``g(c) = c - CT(c)`` (eq. 15.5) by :func:`_secant` from a blade
+    loading ``c / sigma = 0.06``; derivatives by the implicit function theorem
+    (``lax.custom_root``: one scalar tangent ``dg/dc`` per pass)."""
     def g(c):
-        return c - ct(c)
+        return c - _ct(case, c).mean["CT"]
 
     def secant(f, c0):
-        # every evaluation of f - a whole solve - sits in the loop body, so that the
-        # program holds one copy of the solve, not three (the start and the fixed-point step
-        # were evaluated before the loop: a rotor's program was 2.6x larger, its tracing
-        # and compilation as much slower): trip 0 evaluates c0, trip 1 the fixed-point step
-        # c1 = clip(c0 - f0) = CT(c0), every later trip a secant step from the last two
-        def cond(s):
-            c_a, f_a, c_b, f_b, k = s
-            return (k < 2) | ((k < maxiter + 2)
-                              & (jnp.abs(f_b) > tol * jnp.maximum(jnp.abs(c_b), 1e-6)))
-
-        def body(s):
-            c_a, f_a, c_b, f_b, k = s
-            den = f_b - f_a
-            safe = jnp.abs(den) > 1e-300
-            step = jnp.where(safe, c_b - f_b * (c_b - c_a) / jnp.where(safe, den, 1.0),
-                             c_b - f_b)
-            c_n = jnp.where(k == 0, c_b, jnp.where(k == 1, c_b - f_b, step))
-            c_n = jnp.clip(c_n, 0.25 * c_b, 4.0 * c_b)  # thrust stays positive
-            return c_b, f_b, c_n, f(c_n), k + 1
-
-        zero = jnp.zeros_like(c0)
-        out = jax.lax.while_loop(cond, body, (zero, zero, c0, zero, jnp.asarray(0)))
-        return out[2]
+        return _secant(lambda c: (f(c), ()), c0, (), tol, maxiter)[0]
 
     def tangent_solve(lin, y):
         return y / lin(jnp.ones_like(y))
 
-    c0 = jax.lax.stop_gradient(START_LOADING * solidity(case))
-    return jax.lax.custom_root(g, c0, secant, tangent_solve)
+    return jax.lax.custom_root(g, _start(case), secant, tangent_solve)
+
+
+@jax.custom_jvp
+def inflow_solution(case):
+    """The solution of a rotor on its inflow wake at the consistent thrust (eq. 15.5): the
+    last secant evaluation itself (the root's solve is not run again after the loop: the
+    program holds one copy of the solve and the answer costs one solve less). Its tangent is
+    that of :func:`_ct` at ``c = wake_thrust(case)``, with ``dc`` from the implicit function
+    theorem (the same derivatives as solving once more at the root)."""
+    c0 = _start(case)
+    aux0 = jax.tree_util.tree_map(lambda x: jnp.zeros(x.shape, x.dtype),
+                                  jax.eval_shape(lambda c: _ct(case, c), c0))
+
+    def g(c):
+        sol = _ct(case, c)
+        return c - sol.mean["CT"], sol
+
+    return _secant(g, c0, aux0)[1]
+
+
+@inflow_solution.defjvp
+def _inflow_solution_jvp(primals, tangents):
+    return jax.jvp(lambda cs: _ct(cs, wake_thrust(cs)), primals, tangents)

@@ -104,11 +104,17 @@ def solve_case(case, wake=None) -> Solution:
     (the lattice at every instance, the wake's proximity)."""
     if entry_is_concrete(case):
         case.validate()
-    thrust = None
     if wake is None and case.wake_shape is None and case.wake_model != "freestream":
-        from .inflow import wake_thrust
+        from .inflow import inflow_solution
 
-        thrust = wake_thrust(case)
+        return inflow_solution(case)
+    return solve_at(case, wake, None)
+
+
+def solve_at(case, wake=None, thrust=None) -> Solution:
+    """:func:`solve_case` on a given wake ``wake[M, Nw, 3]`` or, for a rotor's inflow wake,
+    on the one built for the thrust coefficient ``thrust`` (eq. 15.1; the thrust root, eq.
+    15.5, calls it once per secant step), without the entry's validation."""
     s = assemble(case, wake, thrust)
     top = s["top"]
     N = case.harmonics

@@ -156,6 +156,33 @@ def test_sliced_ring_assembly_equals_signed_gather():
             np.testing.assert_allclose(t.segment_strengths(g), ref, atol=1e-14)
 
 
+def test_sliced_segment_ends_equal_the_index_gather():
+    """topology.segments takes the ends of a grid lattice's segments by slices of its node
+    grids; they are the index arrays' ends exactly, values and derivatives, for several
+    grids of different sizes (bound and wake); a topology whose nodes are not its grids in
+    order (an extra node) falls back to the gather."""
+    from fduvlm.core import topology as T
+
+    rng = np.random.default_rng(5)
+    for shapes, nw in ((((2, 3), (3, 5)), 4), (((1, 2),), 1)):
+        top = T.topology(shapes, nw)
+        for t in (top.bound, top.wake):
+            n = int(max(t.seg_a.max(), t.seg_b.max())) + 1
+            assert T._grid_blocks(t, n) is not None and T._grid_blocks(t, n + 1) is None
+            x = jnp.asarray(rng.normal(size=(3, n, 3)))
+            a, b = T.segments(x, t)
+            np.testing.assert_array_equal(a, x[:, t.seg_a])
+            np.testing.assert_array_equal(b, x[:, t.seg_b])
+            ct = jnp.asarray(rng.normal(size=a.shape))
+            grad = jax.grad(lambda y, t=t, ct=ct: jnp.sum(ct * (T.segments(y, t)[0]
+                                                               - T.segments(y, t)[1])))(x)
+            ref = jax.grad(lambda y, t=t, ct=ct: jnp.sum(ct * (y[:, t.seg_a]
+                                                               - y[:, t.seg_b])))(x)
+            np.testing.assert_allclose(grad, ref, rtol=0, atol=1e-14)
+            xe = jnp.concatenate([x, x[:, :1]], 1)  # one node more: gathered by index
+            np.testing.assert_array_equal(T.segments(xe, t)[0], x[:, t.seg_a])
+
+
 def test_rotor_blade_geometry_and_frame():
     for axis in ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.3, -0.5, 0.8]):
         e1, e2, e3 = rotor_frame(jnp.asarray(axis))

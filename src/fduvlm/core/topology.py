@@ -84,8 +84,45 @@ def case_topology(case) -> Topology:
     return topology(tuple((s.nc, s.ns) for s in case.surfaces), case.n_wake_rows)
 
 
+def _grid_blocks(top: GridTopology, n_nodes: int):
+    """``((node offset, nr, ns), ...)`` when the segments of ``top`` are exactly its blocks'
+    grid segments (:func:`~fduvlm.core.lattice.grid_segments`: spanwise row by row, then
+    chordwise) over node grids stored one after the other, block by block; else None."""
+    if not top.blocks:
+        return None
+    out, off = [], 0
+    for _, nr, ns in top.blocks:
+        out.append((off, nr, ns))
+        off += (nr + 1) * (ns + 1)
+    if off != n_nodes:
+        return None
+    idx = np.arange(n_nodes)[:, None]
+    a, b = _sliced(idx, tuple(out))
+    ok = (a.shape[0] == top.seg_a.size and np.array_equal(a[:, 0], top.seg_a)
+          and np.array_equal(b[:, 0], top.seg_b))
+    return tuple(out) if ok else None
+
+
+def _sliced(nodes, blocks):
+    """Segment ends of node grids stored block by block, by slices (any array module)."""
+    xp = np if isinstance(nodes, np.ndarray) else jnp
+    lead, c = nodes.shape[:-2], nodes.shape[-1]
+    a, b = [], []
+    for off, nr, ns in blocks:
+        R = nodes[..., off:off + (nr + 1) * (ns + 1), :].reshape(lead + (nr + 1, ns + 1, c))
+        a += [R[..., :, :-1, :].reshape(lead + (-1, c)), R[..., :-1, :, :].reshape(lead + (-1, c))]
+        b += [R[..., :, 1:, :].reshape(lead + (-1, c)), R[..., 1:, :, :].reshape(lead + (-1, c))]
+    return xp.concatenate(a, axis=-2), xp.concatenate(b, axis=-2)
+
+
 def segments(nodes, top: GridTopology):
     """Endpoints ``(a, b)`` ``[..., S, 3]`` of the segments of ``top`` from its nodes
-    ``[..., N, 3]``, gathered from the nodes computed once (:func:`materialize`)."""
+    ``[..., N, 3]``, taken from the nodes computed once (:func:`materialize`): by slices of
+    the node grids where the segments are their grid segments in order (checked against the
+    index arrays), else gathered by index (XLA's gather and its transpose, a scatter, are
+    slower than slices)."""
     nodes = materialize(nodes)
+    blocks = _grid_blocks(top, nodes.shape[-2])
+    if blocks is not None:
+        return _sliced(nodes, blocks)
     return nodes[..., top.seg_a, :], nodes[..., top.seg_b, :]

@@ -8,6 +8,7 @@ ratios and pairs/s; the answers are checked equal (1e-12).
 Run: python benchmarks/bench_native_kernel.py [--quick] [--solves]
 """
 
+import math
 import sys
 import time
 
@@ -124,6 +125,12 @@ def cases():
     out.append(("rotor 2 blades 2x8, N=4, 72 rows",
                 rotor_case(radius=1.0, chord=0.1, blades=2, omega=20.0, advance_ratio=0.3,
                            nc=2, ns=8, harmonics=4, rows=72, spacing="cosine")))
+    # a rotor on its inflow wake (theory 15.5): every solve is the thrust root's secant
+    # iterations, each a harmonic solve, and its gradient transposes the solve once
+    out.append(("hover rotor 2 blades 2x8 cosine, N=0, inflow wake",
+                rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(8.0),
+                           omega=20.0, advance_ratio=0.0, nc=2, ns=8, harmonics=0,
+                           spacing="cosine")))
     if not QUICK:
         out.append(("wing 16x64, N=3, 96 rows",
                      plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5,
@@ -173,12 +180,10 @@ def solves():
         err = float(jnp.max(jnp.abs(on.gamma - ox.gamma)) / jnp.max(jnp.abs(ox.gamma)))
         print(f"  {name}: solve native {tn * 1e3:8.1f} ms, JAX {tx * 1e3:8.1f} ms, "
               f"{tx / tn:5.2f}x (circulation diff {err:.1e})")
-        fl, pairs = xla_flops(case), kernel_pairs(case)
-        fk = pairs * FLOP_PER_PAIR
-        print(f"  {name}: XLA's flop count {fl:.2e} and "
-              f"{pairs:.2e} kernel pairs x {FLOP_PER_PAIR} = {fk:.2e} flop; at the dgemm rate "
-              f"{fl / rate * 1e3:.3f} / {fk / rate * 1e3:.3f} ms: compiled solve "
-              f"{tn / (fl / rate):.0f}x / {tn / (fk / rate):.1f}x that (target <= 10)")
+        if case.wake_shape is None and case.wake_model != "freestream":
+            print(f"  {name}: (a thrust root of several solves: no flop count of one solve)")
+        else:
+            flop_line(name, case, tn, rate)
 
         if case.surfaces[0].ns * case.surfaces[0].nc > 256:
             continue  # the 16 x 64 wing: the solve target only (its gradient takes minutes)
@@ -195,6 +200,16 @@ def solves():
         ts, tg = alternating(solve_make(), grad_make(), 3 * REPEATS)
         print(f"  {name}: gradient / solve, calls alternating: {tg * 1e3:.1f} / "
               f"{ts * 1e3:.1f} ms = {tg / ts:.2f}x (target <= 3)")
+
+
+def flop_line(name, case, tn, rate):
+    """The compiled solve against the time its flop count takes at the dgemm rate."""
+    fl, pairs = xla_flops(case), kernel_pairs(case)
+    fk = pairs * FLOP_PER_PAIR
+    print(f"  {name}: XLA's flop count {fl:.2e} and "
+          f"{pairs:.2e} kernel pairs x {FLOP_PER_PAIR} = {fk:.2e} flop; at the dgemm rate "
+          f"{fl / rate * 1e3:.3f} / {fk / rate * 1e3:.3f} ms: compiled solve "
+          f"{tn / (fl / rate):.0f}x / {tn / (fk / rate):.1f}x that (target <= 10)")
 
 
 if __name__ == "__main__":

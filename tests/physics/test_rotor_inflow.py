@@ -134,6 +134,20 @@ def test_inflow_wake_is_consistent_and_differentiable():
     assert abs(float(sol.mean["CT"] - again.mean["CT"])) < 1e-15
     fwd = jax.jit(jax.jacfwd(lambda p: ct(p)[0]))(p0)
     assert abs(float(fwd) - float(g)) < 1e-12 * abs(float(g))
+    # the one-linearisation tangent (eq. 15.5) equals the derivative of the solve at the
+    # custom_root thrust (two transposed solves), for every output at once
+    def at_root(p):
+        c = case_of(p)
+        return uvlm.solve_at(c, None, inflow.wake_thrust(c))
+
+    probe = jax.random.normal(jax.random.PRNGKey(0), sol.gamma.shape)
+
+    def scalar(s):
+        return jnp.sum(probe * s.gamma) + s.mean["CT"] + s.mean["CQ"] + s.wake_thrust
+
+    g_new = jax.jit(jax.grad(lambda p: scalar(f.solve_case(case_of(p)))))(p0)
+    g_old = jax.jit(jax.grad(lambda p: scalar(at_root(p))))(p0)
+    assert abs(float(g_new) - float(g_old)) < 1e-10 * abs(float(g_old))
 
 
 def test_auto_rule_picks_the_wake_model():

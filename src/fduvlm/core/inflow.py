@@ -351,9 +351,9 @@ def wake_thrust(case, tol=TOL, maxiter=MAXITER):
 def inflow_solution(case):
     """The solution of a rotor on its inflow wake at the consistent thrust (eq. 15.5): the
     last secant evaluation itself (the root's solve is not run again after the loop: the
-    program holds one copy of the solve and the answer costs one solve less). Its tangent is
-    that of :func:`_ct` at ``c = wake_thrust(case)``, with ``dc`` from the implicit function
-    theorem (the same derivatives as solving once more at the root)."""
+    program holds one copy of the solve and the answer costs one solve less). Its tangent,
+    :func:`_inflow_solution_jvp`, is that of the solve at the root with the implicit-function
+    ``dc``."""
     c0 = _start(case)
     aux0 = jax.tree_util.tree_map(lambda x: jnp.zeros(x.shape, x.dtype),
                                   jax.eval_shape(lambda c: _ct(case, c), c0))
@@ -367,4 +367,15 @@ def inflow_solution(case):
 
 @inflow_solution.defjvp
 def _inflow_solution_jvp(primals, tangents):
-    return jax.jvp(lambda cs: _ct(cs, wake_thrust(cs)), primals, tangents)
+    """Eq. 15.5's derivative with one linearisation of the solve ``S(p, c)`` at the root:
+    ``t_p = dS[dp, 0]`` and ``t_c = dS[0, 1]``, ``dc = t_p.C_T / (1 - t_c.C_T)`` (the implicit
+    function theorem for ``c = C_T(p, c)``) and ``dS/dp = t_p + dc t_c``. Only ``t_p`` is linear
+    in ``dp``: reverse mode transposes the solve once (through :func:`wake_thrust`'s
+    ``custom_root`` and a second solve at the root it transposed it twice)."""
+    (case,), (dcase,) = primals, tangents
+    c = _secant(lambda cc: (cc - _ct(case, cc).mean["CT"], ()), _start(case), ())[0]
+    sol, lin = jax.linearize(_ct, case, c)
+    t_p = lin(dcase, jnp.zeros_like(c))
+    t_c = lin(jax.tree_util.tree_map(jnp.zeros_like, dcase), jnp.ones_like(c))
+    dc = t_p.mean["CT"] / (1.0 - t_c.mean["CT"])
+    return sol, jax.tree_util.tree_map(lambda a, b: a + dc * b, t_p, t_c)

@@ -21,6 +21,7 @@ import fduvlm  # noqa: F401  (float64)
 from fduvlm.cases import builtin_case_path, load_case, plunging_wing_case, rotor_case
 from fduvlm.core import biot_savart as bs
 from fduvlm.core import native
+from fduvlm.core.inflow import has_thrust_root
 from fduvlm.core.uvlm import solve_case
 
 QUICK = "--quick" in sys.argv
@@ -180,7 +181,7 @@ def solves():
         err = float(jnp.max(jnp.abs(on.gamma - ox.gamma)) / jnp.max(jnp.abs(ox.gamma)))
         print(f"  {name}: solve native {tn * 1e3:8.1f} ms, JAX {tx * 1e3:8.1f} ms, "
               f"{tx / tn:5.2f}x (circulation diff {err:.1e})")
-        if case.wake_shape is None and case.wake_model != "freestream":
+        if has_thrust_root(case):
             print(f"  {name}: (a thrust root of several solves: no flop count of one solve)")
         else:
             flop_line(name, case, tn, rate)

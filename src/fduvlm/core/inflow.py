@@ -283,6 +283,13 @@ def far_weight(case):
 # --- the consistent thrust (eq. 15.5) -----------------------------------------------------
 
 
+def has_thrust_root(case) -> bool:
+    """True if ``case``'s own wake is a rotor inflow wake (eq. 15.1), built for the thrust
+    coefficient that the solve gives (eq. 15.5): no wake shape, a model other than the
+    freestream."""
+    return case.wake_shape is None and case.wake_model != "freestream"
+
+
 TOL, MAXITER = 1e-12, 30  # the thrust root's tolerance on |g| / max(|c|, 1e-6) and steps
 
 
@@ -373,7 +380,7 @@ def _inflow_solution_jvp(primals, tangents):
     in ``dp``: reverse mode transposes the solve once (through :func:`wake_thrust`'s
     ``custom_root`` and a second solve at the root it transposed it twice)."""
     (case,), (dcase,) = primals, tangents
-    c = _secant(lambda cc: (cc - _ct(case, cc).mean["CT"], ()), _start(case), ())[0]
+    c = wake_thrust(case)  # the root's value only: its dc is taken below
     sol, lin = jax.linearize(_ct, case, c)
     t_p = lin(dcase, jnp.zeros_like(c))
     t_c = lin(jax.tree_util.tree_map(jnp.zeros_like, dcase), jnp.ones_like(c))

@@ -273,10 +273,12 @@ class GridTopology:
 def grid_segments(R):
     """Endpoints ``(a, b)`` ``[..., S, 3]`` of every segment of a node grid
     ``R[..., nr+1, ns+1, 3]`` (leading axes: instances): its spanwise segments row by row,
-    then its chordwise ones (numpy)."""
-    lead = R.shape[:-3] + (-1, 3)
-    a = np.concatenate([R[..., :, :-1, :].reshape(lead), R[..., :-1, :, :].reshape(lead)], -2)
-    b = np.concatenate([R[..., :, 1:, :].reshape(lead), R[..., 1:, :, :].reshape(lead)], -2)
+    then its chordwise ones (numpy for a numpy grid, else JAX; ``R``'s last axis may have
+    any length)."""
+    xp = np if isinstance(R, np.ndarray) else jnp
+    lead = R.shape[:-3] + (-1, R.shape[-1])
+    a = xp.concatenate([R[..., :, :-1, :].reshape(lead), R[..., :-1, :, :].reshape(lead)], -2)
+    b = xp.concatenate([R[..., :, 1:, :].reshape(lead), R[..., 1:, :, :].reshape(lead)], -2)
     return a, b
 
 

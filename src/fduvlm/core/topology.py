@@ -10,7 +10,7 @@ from functools import lru_cache
 import jax.numpy as jnp
 import numpy as np
 
-from .lattice import GridTopology, materialize
+from .lattice import GridTopology, grid_segments, materialize
 
 
 @dataclass(frozen=True)
@@ -104,15 +104,14 @@ def _grid_blocks(top: GridTopology, n_nodes: int):
 
 
 def _sliced(nodes, blocks):
-    """Segment ends of node grids stored block by block, by slices (any array module)."""
+    """Segment ends of node grids stored block by block: each block's
+    :func:`~fduvlm.core.lattice.grid_segments`, joined (numpy or JAX)."""
     xp = np if isinstance(nodes, np.ndarray) else jnp
     lead, c = nodes.shape[:-2], nodes.shape[-1]
-    a, b = [], []
-    for off, nr, ns in blocks:
-        R = nodes[..., off:off + (nr + 1) * (ns + 1), :].reshape(lead + (nr + 1, ns + 1, c))
-        a += [R[..., :, :-1, :].reshape(lead + (-1, c)), R[..., :-1, :, :].reshape(lead + (-1, c))]
-        b += [R[..., :, 1:, :].reshape(lead + (-1, c)), R[..., 1:, :, :].reshape(lead + (-1, c))]
-    return xp.concatenate(a, axis=-2), xp.concatenate(b, axis=-2)
+    ends = [grid_segments(nodes[..., off:off + (nr + 1) * (ns + 1), :].reshape(
+        lead + (nr + 1, ns + 1, c))) for off, nr, ns in blocks]
+    return (xp.concatenate([e[0] for e in ends], axis=-2),
+            xp.concatenate([e[1] for e in ends], axis=-2))
 
 
 def segments(nodes, top: GridTopology):

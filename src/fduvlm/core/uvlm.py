@@ -15,6 +15,7 @@ from ..errors import _is_traced
 from . import harmonic
 from .bound_mesh import bound_states
 from .geometry import pytree
+from .inflow import has_thrust_root, inflow_solution
 from .influence import influence, onset_diagnostics, rhs, shares_bound_factor
 from .loads import coefficients, forces_and_moments
 from .solve import harmonic_solve
@@ -104,9 +105,7 @@ def solve_case(case, wake=None) -> Solution:
     (the lattice at every instance, the wake's proximity)."""
     if entry_is_concrete(case):
         case.validate()
-    if wake is None and case.wake_shape is None and case.wake_model != "freestream":
-        from .inflow import inflow_solution
-
+    if wake is None and has_thrust_root(case):
         return inflow_solution(case)
     return solve_at(case, wake, None)
 

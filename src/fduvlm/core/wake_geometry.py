@@ -7,7 +7,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from . import harmonic
-from .inflow import far_weight, inflow_wake
+from .inflow import far_weight, has_thrust_root, inflow_wake
 from .wake import prescribed_wake, shaped_wake, wake_ages
 
 
@@ -16,7 +16,7 @@ def wake_nodes_and_velocity(case, times, thrust=None):
     ``U = dX/dt + (1/dt) dX/deta`` of each node (eq. 6.1 / 13.3-13.5). The prescribed wake
     moves with the freestream, ``U = v_inf``; a rotor's inflow model (eq. 15.1) is built for
     the thrust coefficient ``thrust`` (its marker velocity is not defined: U = v_inf)."""
-    if case.wake_shape is None and case.wake_model != "freestream":
+    if has_thrust_root(case):
         if thrust is None:
             raise ValueError("the inflow wake of a rotor needs its thrust coefficient "
                              "(core.inflow.wake_thrust)")

@@ -485,8 +485,8 @@ def test_nodes_at_rest_is_the_geometrys_own_nodes_in_one_program():
 def test_materialize_is_the_identity_and_a_fusion_boundary():
     """theory 3.9: ``materialize(x)`` is ``x`` bit for bit, its derivatives are the
     identity's (forward, reverse, under vmap), a leading NaN gives all NaN (the loop ran), and
-    in the compiled segment gathers of a rotating lattice no sine or cosine is left (XLA had
-    fused the kinematics into every gathered endpoint)."""
+    in the compiled segment endpoints of a rotating lattice (gathered or sliced) no sine or
+    cosine is left (XLA had fused the kinematics into every gathered endpoint)."""
     import re
 
     from fduvlm.core.lattice import materialize
@@ -504,9 +504,9 @@ def test_materialize_is_the_identity_and_a_fusion_boundary():
     assert np.isnan(bad).all()
     assert materialize(jnp.zeros((0, 3))).shape == (0, 3)
 
-    # the compiled solve of a small edgewise rotor: segment-endpoint gathers that recompute the
-    # kinematics' sines only without materialize (the permuted right-hand side of the LU
-    # solve, M x P = 12 values, is a gather too and keeps its trig: it is not counted)
+    # the compiled solve of a small edgewise rotor: fusions that compute segment endpoints
+    # (an output of M x S x 3 values, S the bound or the wake segments, gathered or sliced)
+    # recompute the kinematics' sines only without materialize
     from fduvlm.cases import rotor_case
     from fduvlm.core import geometry, topology
     from fduvlm.core.uvlm import solve_case
@@ -514,19 +514,19 @@ def test_materialize_is_the_identity_and_a_fusion_boundary():
     r = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.2, omega=20.0, advance_ratio=0.2,
                    flow="edgewise", nc=1, ns=2, harmonics=1, rows=9, dt=2 * math.pi / 540)
     case = r.replace(flow=f.Flow((4.0, 0.0, -1.0), r.flow.density), inflow="freestream")
-
-    n_seg = sum((x.nc + 1) * x.ns + x.nc * (x.ns + 1) for x in case.surfaces)  # bound, 14
+    top = topology.case_topology(case)
+    sizes = {3 * top.bound.seg_a.size * 3, 3 * top.wake.seg_a.size * 3}  # M = 3 instances
 
     def trig_gathers():
         jax.clear_caches()
         hlo = jax.jit(solve_case).lower(case).compile().as_text()
         n = 0
-        for m in re.finditer(r"\n  %\S+ = \S+ fusion\(.*?calls=(%[\w.\-]+)[^\n]*", hlo):
-            i = hlo.find(m.group(1) + " (")
+        for m in re.finditer(r"\n  %\S+ = (.*?) fusion\(.*?calls=(%[\w.\-]+)[^\n]*", hlo):
+            i = hlo.find(m.group(2) + " (")
             body = hlo[i:hlo.find("\n}\n", i)]
-            gathers = re.findall(r"= f64\[([\d,]*)\]\S* gather\(", body)
-            big = any(math.prod(int(d) for d in g.split(",") if d) > 3 * n_seg for g in gathers)
-            n += bool(big and re.search(r" (sine|cosine)\(", body))
+            outs = [math.prod(int(d) for d in g.split(",") if d)
+                    for g in re.findall(r"f64\[([\d,]*)\]", m.group(1))]
+            n += bool(sizes & set(outs) and re.search(r" (sine|cosine)\(", body))
         return n
 
     assert trig_gathers() == 0

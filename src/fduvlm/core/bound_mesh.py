@@ -10,25 +10,27 @@ import numpy as np
 
 from .kinematics import positions_and_velocities
 from .lattice import collocation_points, grid_centroids, panel_normals_areas, ring_nodes
+from .stacking import concat_map
 from .topology import Topology
+
+
+def surface_lattice(surface, t, omega):
+    """One surface's bound lattice at time ``t``: ring nodes ``[Nn_s, 3]``, collocation
+    points, normals, areas and ring centroids ``[P_s, ...]``."""
+    X = surface.nodes_at(t, omega)
+    R = ring_nodes(X)
+    n, a = panel_normals_areas(X)
+    return dict(nodes=R.reshape(-1, 3),
+                colloc=collocation_points(X, surface.span_fractions()).reshape(-1, 3),
+                normal=n.reshape(-1, 3), area=a.reshape(-1),
+                centroid=grid_centroids(R).reshape(-1, 3))
 
 
 def bound_state(case, t):
     """Concatenated bound lattice at time ``t``: ring nodes ``[Nn,3]``, collocation points,
-    normals, areas and ring centroids ``[P, ...]``."""
-    nodes, col, nrm, area, cen = [], [], [], [], []
-    for s in case.surfaces:
-        X = s.nodes_at(t, case.omega)
-        R = ring_nodes(X)
-        n, a = panel_normals_areas(X)
-        nodes.append(R.reshape(-1, 3))
-        col.append(collocation_points(X, s.span_fractions()).reshape(-1, 3))
-        nrm.append(n.reshape(-1, 3))
-        area.append(a.reshape(-1))
-        cen.append(grid_centroids(R).reshape(-1, 3))
-    cat = jnp.concatenate
-    return dict(nodes=cat(nodes), colloc=cat(col), normal=cat(nrm), area=cat(area),
-                centroid=cat(cen))
+    normals, areas and ring centroids ``[P, ...]``; surfaces of one structure (a rotor's
+    blades) traced once (:func:`~fduvlm.core.stacking.concat_map`, theory 4.9)."""
+    return concat_map(lambda s: surface_lattice(s, t, case.omega), case.surfaces)
 
 
 def bound_states(case, times):
@@ -43,11 +45,19 @@ def bound_states(case, times):
 def _per_ring(top: Topology, nodes, fn):
     """``fn`` of each surface's ring-node grid ``[..., nc+1, ns+1, 3]`` (one value ``[...,
     nc, ns, 3]`` a ring), the surfaces' rings concatenated ``[..., P, 3]``, from the ring
-    nodes ``[..., Nn, 3]``."""
+    nodes ``[..., Nn, 3]``; consecutive surfaces of one size as one ``[..., k, nc+1, ns+1,
+    3]`` stack (theory 4.9)."""
     lead = nodes.shape[:-2]
+    runs = []
+    for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True):
+        if runs and runs[-1][1:3] == [nc, ns]:
+            runs[-1][0] += 1
+            runs[-1][4] = sl.stop
+        else:
+            runs.append([1, nc, ns, sl.start, sl.stop])
     return jnp.concatenate(
-        [fn(nodes[..., sl, :].reshape(lead + (nc + 1, ns + 1, 3))).reshape(lead + (-1, 3))
-         for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True)], axis=-2)
+        [fn(nodes[..., a:b, :].reshape(lead + (k, nc + 1, ns + 1, 3))).reshape(lead + (-1, 3))
+         for k, nc, ns, a, b in runs], axis=-2)
 
 
 def ring_centroids(top: Topology, nodes):

@@ -32,6 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import harmonic
+from .stacking import concat_map
 from .wake import prescribed_wake, wake_ages
 
 MODELS = ("auto", "freestream", "landgrebe", "momentum", "blended")
@@ -144,8 +145,8 @@ def displaced(case, times, kappa, depth, radial_depth=None):
     o, e, _, v_p = rotor_axes(case)
     ages = jnp.asarray(wake_ages(case))
     R = case.rotor.radius
-    out = []
-    for s in case.surfaces:
+
+    def one(s):
         X = prescribed_wake(s, times, case.dt, ages, case.omega, case.flow.velocity)
         drift = (ages * case.dt)[None, :, None, None] * v_p
         q = X - o - drift
@@ -156,8 +157,9 @@ def displaced(case, times, kappa, depth, radial_depth=None):
             r = jnp.linalg.norm(perp, axis=-1, keepdims=True) / R
             d = d + radial_depth[None, :, None, None] * r
         x = o + drift + kappa[None, :, None, None] * perp + (a - d) * e
-        out.append(x.reshape(times.shape[0], -1, 3))
-    return jnp.concatenate(out, axis=1)
+        return x.reshape(times.shape[0], -1, 3)
+
+    return concat_map(one, case.surfaces, axis=1)
 
 
 def landgrebe_shape(case, c):

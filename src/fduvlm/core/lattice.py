@@ -221,27 +221,43 @@ class GridTopology:
         return GridTopology(np.concatenate(sa), np.concatenate(sb), ring_seg, ring_sign,
                             np.concatenate(tr), tuple(blocks), ring_order is not None)
 
+    def block_runs(self):
+        """The grids in runs of equal size: ``((first segment, k, nr, ns), ...)``, ``k``
+        consecutive grids of ``nr x ns`` rings (a rotor's blades: one run), so that the
+        operations below act on each run at once (``[..., k, nr, ns]``) instead of on each
+        grid in a Python loop (theory 4.9)."""
+        out = []
+        for off, nr, ns in self.blocks:
+            if out and out[-1][2:] == [nr, ns] and off == out[-1][0] + out[-1][1] * (
+                    (nr + 1) * ns + nr * (ns + 1)):
+                out[-1][1] += 1
+            else:
+                out.append([off, 1, nr, ns])
+        return tuple(tuple(r) for r in out)
+
     def _split_rings(self, x):
-        """Ring values ``x[..., R]`` as per-grid ``[..., nr, ns]`` arrays."""
+        """Ring values ``x[..., R]`` as per-run ``[..., k, nr, ns]`` arrays (:meth:`block_runs`)."""
         lead = x.shape[:-1]
+        out, off = [], 0
         if self.rows_interleaved:
             nr = self.blocks[0][1]
             x = x.reshape(lead + (nr, -1))
-            out, off = [], 0
-            for _, _, ns in self.blocks:
-                out.append(x[..., off:off + ns])
-                off += ns
+            for _, k, _, ns in self.block_runs():
+                part = x[..., off:off + k * ns].reshape(lead + (nr, k, ns))
+                out.append(jnp.moveaxis(part, -2, -3))
+                off += k * ns
             return out
-        out, off = [], 0
-        for _, nr, ns in self.blocks:
-            out.append(x[..., off:off + nr * ns].reshape(lead + (nr, ns)))
-            off += nr * ns
+        for _, k, nr, ns in self.block_runs():
+            out.append(x[..., off:off + k * nr * ns].reshape(lead + (k, nr, ns)))
+            off += k * nr * ns
         return out
 
     def _join_rings(self, parts):
-        lead = parts[0].shape[:-2]
+        """Inverse of :meth:`_split_rings` for per-run ``[..., k, nr, ns]`` arrays."""
+        lead = parts[0].shape[:-3]
         if self.rows_interleaved:
-            return jnp.concatenate(parts, axis=-1).reshape(lead + (-1,))
+            return jnp.concatenate([jnp.moveaxis(p, -3, -2).reshape(
+                p.shape[:-3] + (p.shape[-2], -1)) for p in parts], axis=-1).reshape(lead + (-1,))
         return jnp.concatenate([p.reshape(lead + (-1,)) for p in parts], axis=-1)
 
     def rings_from_segments(self, w):
@@ -249,10 +265,11 @@ class GridTopology:
         structured blocks: ``ring = span(i,j) + chord(i,j+1) - span(i+1,j) - chord(i,j)``."""
         lead = w.shape[:-1]
         parts = []
-        for off, nr, ns in self.blocks:
+        for off, k, nr, ns in self.block_runs():
             n_span = (nr + 1) * ns
-            sp = w[..., off:off + n_span].reshape(lead + (nr + 1, ns))
-            ch = w[..., off + n_span:off + n_span + nr * (ns + 1)].reshape(lead + (nr, ns + 1))
+            wb = w[..., off:off + k * (n_span + nr * (ns + 1))].reshape(lead + (k, -1))
+            sp = wb[..., :n_span].reshape(lead + (k, nr + 1, ns))
+            ch = wb[..., n_span:].reshape(lead + (k, nr, ns + 1))
             parts.append(sp[..., :-1, :] - sp[..., 1:, :] + ch[..., :, 1:] - ch[..., :, :-1])
         return self._join_rings(parts)
 
@@ -261,12 +278,15 @@ class GridTopology:
         ``span(i,j) = G(i,j) - G(i-1,j)``, ``chord(i,j) = G(i,j-1) - G(i,j)`` (G = 0 outside)."""
         lead = gamma.shape[:-1]
         out = []
-        nd = gamma.ndim - 1
+        nd = gamma.ndim  # the run axis k in front of each grid's (nr, ns)
         for G in self._split_rings(gamma):
             rows = jnp.pad(G, [(0, 0)] * nd + [(1, 1), (0, 0)])
             cols = jnp.pad(G, [(0, 0)] * nd + [(0, 0), (1, 1)])
-            out.append((rows[..., 1:, :] - rows[..., :-1, :]).reshape(lead + (-1,)))
-            out.append((cols[..., :, :-1] - cols[..., :, 1:]).reshape(lead + (-1,)))
+            k = G.shape[-3]
+            out.append(jnp.concatenate(
+                [(rows[..., 1:, :] - rows[..., :-1, :]).reshape(lead + (k, -1)),
+                 (cols[..., :, :-1] - cols[..., :, 1:]).reshape(lead + (k, -1))],
+                axis=-1).reshape(lead + (-1,)))
         return jnp.concatenate(out, axis=-1)
 
 

@@ -85,31 +85,40 @@ def case_topology(case) -> Topology:
 
 
 def _grid_blocks(top: GridTopology, n_nodes: int):
-    """``((node offset, nr, ns), ...)`` when the segments of ``top`` are exactly its blocks'
-    grid segments (:func:`~fduvlm.core.lattice.grid_segments`: spanwise row by row, then
-    chordwise) over node grids stored one after the other, block by block; else None."""
+    """``((node offset, k, nr, ns), ...)`` when the segments of ``top`` are exactly its
+    blocks' grid segments (:func:`~fduvlm.core.lattice.grid_segments`: spanwise row by row,
+    then chordwise) over node grids stored one after the other, block by block (``k``
+    consecutive blocks of one size in a run, taken at once); else None."""
     if not top.blocks:
         return None
     out, off = [], 0
     for _, nr, ns in top.blocks:
-        out.append((off, nr, ns))
+        if out and out[-1][2:] == [nr, ns]:
+            out[-1][1] += 1
+        else:
+            out.append([off, 1, nr, ns])
         off += (nr + 1) * (ns + 1)
     if off != n_nodes:
         return None
+    out = tuple(tuple(r) for r in out)
     idx = np.arange(n_nodes)[:, None]
-    a, b = _sliced(idx, tuple(out))
+    a, b = _sliced(idx, out)
     ok = (a.shape[0] == top.seg_a.size and np.array_equal(a[:, 0], top.seg_a)
           and np.array_equal(b[:, 0], top.seg_b))
-    return tuple(out) if ok else None
+    return out if ok else None
 
 
-def _sliced(nodes, blocks):
+def _sliced(nodes, runs):
     """Segment ends of node grids stored block by block: each block's
-    :func:`~fduvlm.core.lattice.grid_segments`, joined (numpy or JAX)."""
+    :func:`~fduvlm.core.lattice.grid_segments`, joined (numpy or JAX); a run of ``k`` blocks
+    of one size is sliced at once, as ``[..., k, nr+1, ns+1, 3]`` grids."""
     xp = np if isinstance(nodes, np.ndarray) else jnp
     lead, c = nodes.shape[:-2], nodes.shape[-1]
-    ends = [grid_segments(nodes[..., off:off + (nr + 1) * (ns + 1), :].reshape(
-        lead + (nr + 1, ns + 1, c))) for off, nr, ns in blocks]
+    ends = []
+    for off, k, nr, ns in runs:
+        a, b = grid_segments(nodes[..., off:off + k * (nr + 1) * (ns + 1), :].reshape(
+            lead + (k, nr + 1, ns + 1, c)))
+        ends.append((a.reshape(lead + (-1, c)), b.reshape(lead + (-1, c))))
     return (xp.concatenate([e[0] for e in ends], axis=-2),
             xp.concatenate([e[1] for e in ends], axis=-2))
 

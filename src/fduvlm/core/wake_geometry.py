@@ -8,6 +8,7 @@ import jax.numpy as jnp
 
 from . import harmonic
 from .inflow import far_weight, has_thrust_root, inflow_wake
+from .stacking import concat_map
 from .wake import prescribed_wake, shaped_wake, wake_ages
 
 
@@ -23,17 +24,17 @@ def wake_nodes_and_velocity(case, times, thrust=None):
         x = inflow_wake(case, times, thrust)
         return x, jnp.broadcast_to(jnp.asarray(case.flow.velocity, dtype=x.dtype), x.shape)
     ages = wake_ages(case)
-    xs, us = [], []
-    for s in case.surfaces:
+
+    def one(s):
         if case.wake_shape is None:
             x = prescribed_wake(s, times, case.dt, ages, case.omega, case.flow.velocity)
             u = jnp.broadcast_to(jnp.asarray(case.flow.velocity, dtype=x.dtype), x.shape)
         else:
             x, u = shaped_wake(s, case.wake_shape, times, case.dt, case.wake_rows, case.omega,
                                case.flow.velocity)
-        xs.append(x.reshape(x.shape[0], -1, 3))
-        us.append(u.reshape(u.shape[0], -1, 3))
-    return jnp.concatenate(xs, axis=1), jnp.concatenate(us, axis=1)
+        return x.reshape(x.shape[0], -1, 3), u.reshape(u.shape[0], -1, 3)
+
+    return concat_map(one, case.surfaces, axis=1)
 
 
 def wake_nodes(case, times, thrust=None):

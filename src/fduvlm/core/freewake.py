@@ -33,7 +33,8 @@ from .geometry import rotate
 from .inflow import momentum_wake, rotor_axes
 from .influence import lattice_velocity, shares_bound_factor
 from .solve import harmonic_solve
-from .topology import case_topology, join_grids, wake_grids
+from .stacking import concat_map, runs, stacked
+from .topology import case_topology
 from .uvlm import assemble, shed_circulation, solve_case
 from .wake import prescribed_wake, trailing_edge
 
@@ -49,43 +50,60 @@ def default_iterations(method):
 # --- layout: unknown rows <-> full wake nodes ----------------------------------------------
 
 
-def _split(top, Y):
-    """``Y[M, Nu, 3]`` -> per surface ``[M, nw, ns+1, 3]``."""
+def _runs(case):
+    """The surfaces' runs of one structure (:func:`~fduvlm.core.stacking.runs`, theory 4.9):
+    ``[(start, stop, ns), ...]``; each run's rows are handled as one ``[M, k, rows, ns+1, 3]``
+    array instead of surface by surface."""
+    return [(a, b, case.surfaces[a].ns) for a, b in runs(case.surfaces)]
+
+
+def _split(case, Y, rows=None):
+    """Node rows ``Y[M, N, 3]`` (surface after surface, ``rows`` rows each; default the
+    ``nw`` unknown rows) -> per run ``[M, k, rows, ns+1, 3]``."""
+    rows = case_topology(case).nw if rows is None else rows
     out, off = [], 0
     M = Y.shape[0]
-    for (_, ns) in top.shapes:
-        n = top.nw * (ns + 1)
-        out.append(Y[:, off:off + n].reshape(M, top.nw, ns + 1, 3))
+    for a, b, ns in _runs(case):
+        n = (b - a) * rows * (ns + 1)
+        out.append(Y[:, off:off + n].reshape(M, b - a, rows, ns + 1, 3))
         off += n
     return out
 
 
+def _join(parts):
+    """Inverse of :func:`_split`: per-run ``[M, k, rows, ns+1, 3]`` -> ``[M, N, 3]``."""
+    return jnp.concatenate([p.reshape(p.shape[0], -1, 3) for p in parts], axis=1)
+
+
 def trailing_edges(case, times):
-    """Row 0 of every surface's wake at the instances: per surface ``[M, ns+1, 3]``."""
-    return [jax.vmap(lambda t, s=s: trailing_edge(s, t, case.omega))(times)
-            for s in case.surfaces]
+    """Row 0 of every surface's wake at the instances: per run ``[M, k, ns+1, 3]``."""
+    out = []
+    for a, b, _ in _runs(case):
+        st = stacked(case.surfaces[a:b])
+        out.append(jax.vmap(lambda t, st=st: jax.vmap(
+            lambda sf: trailing_edge(sf, t, case.omega))(st))(times))
+    return out
 
 
 def full_nodes(case, times, Y):
     """Wake nodes ``[M, Nw, 3]`` (global layout of :func:`topology.topology`) from the unknown
     rows ``Y[M, Nu, 3]`` and the trailing edges."""
-    top = case_topology(case)
     te = trailing_edges(case, times)
-    return join_grids([jnp.concatenate([f[:, None], y], axis=1)
-                       for f, y in zip(te, _split(top, Y), strict=True)])
+    return _join([jnp.concatenate([f[:, :, None], y], axis=2)
+                  for f, y in zip(te, _split(case, Y), strict=True)])
 
 
 def unknowns(case, X):
     """Rows 1..nw of every surface of wake nodes ``X[M, Nw, 3]``: ``Y[M, Nu, 3]``."""
-    return join_grids([g[:, 1:] for g in wake_grids(case_topology(case), X)])
+    return _join([g[:, :, 1:] for g in _split(case, X, case_topology(case).nw + 1)])
 
 
 def prescribed_start(case):
     """The prescribed wake (eq. 6.1) as unknowns: the default initial guess."""
     times = harmonic.instance_times(case.harmonics, case.omega)
-    X = jnp.concatenate([prescribed_wake(s, times, case.dt, case.wake_rows, case.omega,
-                                         case.flow.velocity).reshape(times.shape[0], -1, 3)
-                         for s in case.surfaces], axis=1)
+    X = concat_map(lambda sf: prescribed_wake(sf, times, case.dt, case.wake_rows, case.omega,
+                                              case.flow.velocity).reshape(times.shape[0], -1, 3),
+                   case.surfaces, axis=1)
     return unknowns(case, X)
 
 
@@ -122,18 +140,20 @@ def momentum_start(case, iterations=4, far_rows=0):
 
 
 class Shift:
-    """Time shifts of one surface's wake rows: ``x(t_i + j dt)`` from ``x[M, ...]`` at the
-    instances. For N >= 1 the trigonometric interpolant (eq. 2.5; at M = T/dt and j = 1 the
-    cyclic shift); for N = 0 -- allowed only on a rotor steady in its rotating frame, where
-    the one instance t = 0 stands for all -- the rigid rotation by ``Omega j dt`` about the
-    surface's axis through its hub (eq. 14.10), which is what the interpolant of the
-    rotating wake is at N >= 1 in axial flow. ``points`` shifts positions; ``vectors`` (and its
-    transpose ``vectors_t``) the displacements the solvers work with."""
+    """Time shifts of one run of surfaces' wake rows (:func:`_runs`): ``x(t_i + j dt)`` from
+    ``x[M, k, ...]`` at the instances. For N >= 1 the trigonometric interpolant (eq. 2.5; at
+    M = T/dt and j = 1 the cyclic shift), the same for every surface; for N = 0 -- allowed
+    only on a rotor steady in its rotating frame, where the one instance t = 0 stands for all
+    -- the rigid rotation by ``Omega j dt`` about each surface's axis through its hub (eq.
+    14.10; the run's motions stacked, one per surface along axis 1), which is what the
+    interpolant of the rotating wake is at N >= 1 in axial flow. ``points`` shifts
+    positions; ``vectors`` (and its transpose ``vectors_t``) the displacements the solvers
+    work with."""
 
-    def __init__(self, case, surface):
+    def __init__(self, case, surfaces):
         self.times = harmonic.instance_times(case.harmonics, case.omega)
         self.N, self.omega, self.dt = case.harmonics, case.omega, case.dt
-        self.rotation = surface.motion if case.harmonics == 0 else None
+        self.rotation = stacked(surfaces).motion if case.harmonics == 0 else None
         # one step either way, built once: the row sweeps apply them inside their scans
         self._steps = {} if self.rotation is not None else {
             j: harmonic.interpolation_weights(self.times + j * self.dt, self.N, self.omega)
@@ -144,17 +164,21 @@ class Shift:
             return self._steps[j]
         return harmonic.interpolation_weights(self.times + j * self.dt, self.N, self.omega)
 
+    def _per_surface(self, fn, x):
+        return jax.vmap(fn, in_axes=(0, 1), out_axes=1)(self.rotation, x)
+
     def points(self, x, j):
-        """Positions ``x[M, ..., 3]`` at ``t_i + j dt`` (``j`` a scalar, may be traced)."""
+        """Positions ``x[M, k, ..., 3]`` at ``t_i + j dt`` (``j`` a scalar, may be traced)."""
         if self.rotation is None:
             return jnp.einsum("im,m...->i...", self._weights(j), x)
-        return self.rotation.apply(x, j * self.dt, self.omega)
+        return self._per_surface(lambda m, xs: m.apply(xs, j * self.dt, self.omega), x)
 
     def vectors(self, v, j):
-        """Displacements ``v[M, ..., 3]`` shifted to ``t_i + j dt`` (the linear part)."""
+        """Displacements ``v[M, k, ..., 3]`` shifted to ``t_i + j dt`` (the linear part)."""
         if self.rotation is None:
             return self.points(v, j)
-        return rotate(v, jnp.asarray(self.rotation.axis, dtype=float), self.omega * j * self.dt)
+        return self._per_surface(lambda m, vs: rotate(
+            vs, jnp.asarray(m.axis, dtype=float), self.omega * j * self.dt), v)
 
     def vectors_t(self, v, j):
         """The transpose of :meth:`vectors`."""
@@ -164,15 +188,15 @@ class Shift:
 
 
 def shifts(case):
-    """One :class:`Shift` per surface. N = 0 only where the case is steady in its rotating
-    frame (the rule of :meth:`Case.validate`, checked here too: the core may be called with a
-    case that was never validated)."""
+    """One :class:`Shift` per run of surfaces (:func:`_runs`). N = 0 only where the case is
+    steady in its rotating frame (the rule of :meth:`Case.validate`, checked here too: the
+    core may be called with a case that was never validated)."""
     if case.harmonics == 0 and not case.steady_in_rotor_frame(traced_ok=True):
         raise FduvlmInputError(
             "solver.harmonics", 0,
             "the free wake at N = 0 needs every surface to turn about the rotor axis only "
             "(steady in the rotating frame); use harmonics >= 1")
-    return [Shift(case, s) for s in case.surfaces]
+    return [Shift(case, case.surfaces[a:b]) for a, b, _ in _runs(case)]
 
 
 # --- residual (eq. 14.1) -------------------------------------------------------------------
@@ -194,13 +218,13 @@ def extended_nodes(case, X, far_rows):
     dt = case.dt
     j = jnp.arange(1, far_rows + 1)
     parts = []
-    for Xs, sh in zip(wake_grids(case_topology(case), X), shifts(case), strict=True):
-        last = Xs[:, -1]
-        u = jnp.mean(last - sh.points(Xs[:, -2], -1), axis=(0, 1)) / dt
-        hist = jax.vmap(lambda jj, sh=sh, last=last: sh.points(last, -jj), out_axes=1)(j)
-        far = hist + (j * dt)[None, :, None, None] * u
-        parts.append(jnp.concatenate([Xs, far], axis=1))
-    return join_grids(parts)
+    for Xs, sh in zip(_split(case, X, case_topology(case).nw + 1), shifts(case), strict=True):
+        last = Xs[:, :, -1]  # [M, k, ns+1, 3]
+        u = jnp.mean(last - sh.points(Xs[:, :, -2], -1), axis=(0, 2)) / dt  # [k, 3]
+        hist = jax.vmap(lambda jj, sh=sh, last=last: sh.points(last, -jj), out_axes=2)(j)
+        far = hist + (j * dt)[None, None, :, None, None] * u[None, :, None, None, :]
+        parts.append(jnp.concatenate([Xs, far], axis=2))
+    return _join(parts)
 
 
 def state(case, Y, far_rows=0):
@@ -226,11 +250,10 @@ def state(case, Y, far_rows=0):
 def residual(case, Y, far_rows=0):
     """Periodic convection residual ``R[M, Nu, 3]`` (eq. 14.1), in metres."""
     s = state(case, Y, far_rows)
-    top = case_topology(case)
     Z = s["X"] + case.dt * s["V"]  # where each node is one step later
-    Zs = [g[:, :-1] for g in wake_grids(top, Z)]
-    SY = [sh.points(y, 1) for sh, y in zip(shifts(case), _split(top, Y), strict=True)]
-    return join_grids(SY) - join_grids(Zs)
+    Zs = [g[:, :, :-1] for g in _split(case, Z, case_topology(case).nw + 1)]
+    SY = [sh.points(y, 1) for sh, y in zip(shifts(case), _split(case, Y), strict=True)]
+    return _join(SY) - _join(Zs)
 
 
 def residual_scale(case, Y):
@@ -247,8 +270,8 @@ def residual_scale(case, Y):
 # --- the convection operator and its inverse (eq. 14.2) -----------------------------------
 
 
-def _rows_apply(top, shs, Y, fn):
-    return join_grids([fn(p, sh) for p, sh in zip(_split(top, Y), shs, strict=True)])
+def _rows_apply(case, shs, Y, fn):
+    return _join([fn(p, sh) for p, sh in zip(_split(case, Y), shs, strict=True)])
 
 
 def precondition(case):
@@ -256,26 +279,25 @@ def precondition(case):
     (``d[0] = 0``) is the Jacobian of eq. 14.1 without the induced velocity; its inverse is
     the row sweep ``d[k] = S^-1 (r[k] + d[k-1])`` (the classic relaxation), its transpose's
     the backward sweep ``l[k] = S^-T (r[k] + l[k+1])``."""
-    top = case_topology(case)
     shs = shifts(case)
 
-    def fwd_one(r, sh):  # r [M, nw, ns+1, 3]
+    def fwd_one(r, sh):  # r [M, k, nw, ns+1, 3]
         def body(d_prev, rk):
             d = sh.vectors(rk + d_prev, -1)
             return d, d
-        _, d = jax.lax.scan(body, jnp.zeros_like(r[:, 0]), jnp.moveaxis(r, 1, 0))
-        return jnp.moveaxis(d, 0, 1)
+        _, d = jax.lax.scan(body, jnp.zeros_like(r[:, :, 0]), jnp.moveaxis(r, 2, 0))
+        return jnp.moveaxis(d, 0, 2)
 
     def bwd_one(r, sh):
         def body(l_next, rk):
             lk = sh.vectors_t(rk + l_next, -1)
             return lk, lk
-        _, lam = jax.lax.scan(body, jnp.zeros_like(r[:, 0]), jnp.moveaxis(r, 1, 0),
+        _, lam = jax.lax.scan(body, jnp.zeros_like(r[:, :, 0]), jnp.moveaxis(r, 2, 0),
                               reverse=True)
-        return jnp.moveaxis(lam, 0, 1)
+        return jnp.moveaxis(lam, 0, 2)
 
-    return ((lambda r: _rows_apply(top, shs, r, fwd_one)),
-            (lambda r: _rows_apply(top, shs, r, bwd_one)))
+    return ((lambda r: _rows_apply(case, shs, r, fwd_one)),
+            (lambda r: _rows_apply(case, shs, r, bwd_one)))
 
 
 # --- solvers (eq. 14.3-14.5) ---------------------------------------------------------------

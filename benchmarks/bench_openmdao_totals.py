@@ -5,9 +5,10 @@ of design variables).
 Case: the MDO rotor (2 blades, 2 x 6 panels, N = 2, 36 wake rows). Design variables: pitch,
 twist and the wake control points of the cylindrical families Dr and ca (tensor product):
 5 x 2 -> 20 design variables in all, 17 x 6 -> 200. Responses: the wake objective alone, and
-wake objective + CT_mean + CP_mean (one reverse sweep each). Timings are the minimum of 7
-after a warm-up (compilation excluded), measured side by side in one run; the adjoint and FD
-totals are compared at the same point.
+wake objective + CT_mean + CP_mean (one reverse sweep each). Timings are the minimum of 9
+after a warm-up (compilation excluded), run_model and run_model + compute_totals called in
+turn (a, b, a, b, ...) so that a machine that slows down meanwhile slows both alike; the
+adjoint and FD totals are compared at the same point.
 
 Run: python benchmarks/bench_openmdao_totals.py
 """
@@ -56,6 +57,19 @@ def min_time(fn, repeat=7):
     return min(ts)
 
 
+def alternating_min(fns, repeat=9):
+    """Least time of each of ``fns``, called in turn ``repeat`` times after one warm-up each."""
+    for fn in fns:
+        fn()
+    ts = [[] for _ in fns]
+    for _ in range(repeat):
+        for fn, t in zip(fns, ts, strict=True):
+            t0 = time.perf_counter()
+            fn()
+            t.append(time.perf_counter() - t0)
+    return [min(t) for t in ts]
+
+
 def main():
     print(f"{'DVs':>5} {'responses':>9} {'run_model ms':>13} {'rev totals ms':>14} {'ratio':>6} "
           f"{'FD totals ms':>13} {'FD ratio':>9} {'max rel diff':>12}")
@@ -73,8 +87,8 @@ def main():
                 run()
                 return prob.compute_totals()
 
-            t_run = min_time(run)
-            t_tot = min_time(totals) - t_run
+            t_run, t_both = alternating_min([run, totals])
+            t_tot = t_both - t_run
             fdp, _ = problem(ncp, span, of, fd=True)
             t_fd = min_time(fdp.compute_totals, repeat=1)
             prob["pitch"] = math.radians(45.0)

@@ -5,13 +5,12 @@ its load (eq. 8.1a). The core of the OpenMDAO ``bound_mesh`` stage."""
 from __future__ import annotations
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from .kinematics import positions_and_velocities
 from .lattice import collocation_points, grid_centroids, panel_normals_areas, ring_nodes
 from .stacking import concat_map
-from .topology import Topology
+from .topology import Topology, bound_run_grids, join_runs
 
 
 def surface_lattice(surface, t, omega):
@@ -47,17 +46,7 @@ def _per_ring(top: Topology, nodes, fn):
     nc, ns, 3]`` a ring), the surfaces' rings concatenated ``[..., P, 3]``, from the ring
     nodes ``[..., Nn, 3]``; consecutive surfaces of one size as one ``[..., k, nc+1, ns+1,
     3]`` stack (theory 4.9)."""
-    lead = nodes.shape[:-2]
-    runs = []
-    for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True):
-        if runs and runs[-1][1:3] == [nc, ns]:
-            runs[-1][0] += 1
-            runs[-1][4] = sl.stop
-        else:
-            runs.append([1, nc, ns, sl.start, sl.stop])
-    return jnp.concatenate(
-        [fn(nodes[..., a:b, :].reshape(lead + (k, nc + 1, ns + 1, 3))).reshape(lead + (-1, 3))
-         for k, nc, ns, a, b in runs], axis=-2)
+    return join_runs([fn(g) for g in bound_run_grids(top, nodes)])
 
 
 def ring_centroids(top: Topology, nodes):

@@ -66,18 +66,39 @@ def topology(shapes: tuple, nw: int) -> Topology:
         tuple(shapes), nw)
 
 
-def wake_grids(top: Topology, nodes):
-    """Split wake nodes ``[..., Nw, 3]`` (global layout) into per-surface grids
-    ``[..., nw+1, ns+1, 3]``."""
+def shape_runs(top: Topology):
+    """Consecutive surfaces of one size in runs (theory 4.9): ``((k, nc, ns, bound node
+    slice, wake node slice), ...)``."""
+    out = []
+    for (nc, ns), sl, wsl in zip(top.shapes, top.node_slices, top.wake_node_slices,
+                                 strict=True):
+        if out and out[-1][1:3] == [nc, ns]:
+            out[-1][0] += 1
+            out[-1][3] = slice(out[-1][3].start, sl.stop)
+            out[-1][4] = slice(out[-1][4].start, wsl.stop)
+        else:
+            out.append([1, nc, ns, sl, wsl])
+    return tuple(tuple(r) for r in out)
+
+
+def bound_run_grids(top: Topology, nodes):
+    """Bound ring nodes ``[..., Nn, 3]`` as per-run grids ``[..., k, nc+1, ns+1, 3]``."""
     lead = nodes.shape[:-2]
-    return [nodes[..., sl, :].reshape(lead + (top.nw + 1, ns + 1, 3))
-            for (_, ns), sl in zip(top.shapes, top.wake_node_slices, strict=True)]
+    return [nodes[..., sl, :].reshape(lead + (k, nc + 1, ns + 1, 3))
+            for k, nc, ns, sl, _ in shape_runs(top)]
 
 
-def join_grids(grids):
-    """Inverse of :func:`wake_grids` for per-surface grids ``[..., rows, ns+1, 3]`` (any
-    number of rows): ``[..., N, 3]``."""
-    return jnp.concatenate([g.reshape(g.shape[:-3] + (-1, 3)) for g in grids], axis=-2)
+def wake_run_grids(top: Topology, nodes):
+    """Wake nodes ``[..., Nw, 3]`` as per-run grids ``[..., k, nw+1, ns+1, 3]``."""
+    lead = nodes.shape[:-2]
+    return [nodes[..., sl, :].reshape(lead + (k, top.nw + 1, ns + 1, 3))
+            for k, _, ns, _, sl in shape_runs(top)]
+
+
+def join_runs(grids):
+    """Inverse of :func:`bound_run_grids` / :func:`wake_run_grids` for per-run grids
+    ``[..., k, rows, ns+1, 3]`` (any number of rows): ``[..., N, 3]``."""
+    return jnp.concatenate([g.reshape(g.shape[:-4] + (-1, 3)) for g in grids], axis=-2)
 
 
 def case_topology(case) -> Topology:

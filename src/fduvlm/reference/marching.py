@@ -36,7 +36,14 @@ from ..core.influence import lattice_velocity, normalwash, segment_velocity, wak
 from ..core.kinematics import positions_and_velocities, same_rigid_motion
 from ..core.loads import coefficients, forces_and_moments
 from ..core.solve import lu_perm, lu_solve
-from ..core.topology import case_topology, join_grids, segments, wake_grids
+from ..core.stacking import concat_map
+from ..core.topology import (
+    bound_run_grids,
+    case_topology,
+    join_runs,
+    segments,
+    wake_run_grids,
+)
 from ..core.uvlm import diagnostics_at
 from ..core.wake import trailing_edge
 from ..errors import FduvlmInputError, check_choice, check_int, check_ramp_periods
@@ -69,12 +76,12 @@ def _step_fn(case, top, free, lu, t_ramp):
         ramp = _ramp(t, t_ramp)
         geo, geo_dot = geometry(t)
         # the newest wake row starts at the current trailing edge
-        rows = wake_grids(top, wn)
+        rows = wake_run_grids(top, wn)  # [k, nw+1, ns+1, 3] per run of surfaces (4.9)
         # the trailing row of each surface's ring lattice, already in geo (eq. 4.6)
-        te_rows = [geo["nodes"][sl].reshape(nc + 1, ns + 1, 3)[-1]
-                   for (nc, ns), sl in zip(top.shapes, top.node_slices, strict=True)]
-        rows = [jnp.concatenate([r0[None], r[1:]], 0) for r0, r in zip(te_rows, rows, strict=True)]
-        wn = join_grids(rows)
+        te_rows = [g[:, -1] for g in bound_run_grids(top, geo["nodes"])]
+        rows = [jnp.concatenate([r0[:, None], r[:, 1:]], 1)
+                for r0, r in zip(te_rows, rows, strict=True)]
+        wn = join_runs(rows)
         ab, bb = segments(geo["nodes"], top.bound)
         aw, bw = segments(wn, top.wake)
         gw_flat = gw.reshape(-1)
@@ -103,11 +110,11 @@ def _step_fn(case, top, free, lu, t_ramp):
             moved = wn + dt * (vin + vel)
         else:
             moved = wn + dt * vin
-        mrows = wake_grids(top, moved)
-        new_rows = [jnp.concatenate([r[:1], r[:-1]], 0) for r in mrows]  # row k <- row k-1
+        mrows = wake_run_grids(top, moved)
+        new_rows = [jnp.concatenate([r[:, :1], r[:, :-1]], 1) for r in mrows]  # row k <- k-1
         out = dict(gamma=G, force=force[0], moment=moment[0], power=power[0], wake_nodes=wn,
                    wake_gamma=gw)
-        return (join_grids(new_rows), gw_new, G, g1), out
+        return (join_runs(new_rows), gw_new, G, g1), out
 
     return step
 
@@ -116,8 +123,9 @@ def _step_fn(case, top, free, lu, t_ramp):
 def _initial_state(c):
     """Rest: every wake row at the t = 0 trailing edge, zero wake and bound circulation."""
     top = case_topology(c)
-    te_rows = [trailing_edge(s, 0.0, c.omega) for s in c.surfaces]
-    nodes = join_grids([jnp.broadcast_to(r[None], (top.nw + 1,) + r.shape) for r in te_rows])
+    nodes = concat_map(lambda s: jnp.broadcast_to(
+        trailing_edge(s, 0.0, c.omega)[None], (top.nw + 1, s.ns + 1, 3)).reshape(-1, 3),
+        c.surfaces)
     P = top.n_rings
     return nodes, jnp.zeros((top.nw, top.nte)), jnp.zeros(P), jnp.zeros(P)
 

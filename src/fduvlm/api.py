@@ -42,10 +42,11 @@ def _geometry_at_instances(case):
     ``((X[M, nc+1, ns+1, 3], Xdot[M, ...]), ...)`` (a user motion is looked at where the
     solve will look at it)."""
     from .core.kinematics import positions_and_velocities
+    from .core.stacking import each
 
     times = harmonic.instance_times(case.harmonics, case.omega)
-    return tuple(jax.vmap(lambda t, s=s: positions_and_velocities(
-        lambda tt: s.nodes_at(tt, case.omega), t))(times) for s in case.surfaces)
+    return tuple(each(lambda s: jax.vmap(lambda t: positions_and_velocities(
+        lambda tt: s.nodes_at(tt, case.omega), t))(times), case.surfaces))
 
 
 _GEOMETRY = jax.jit(_geometry_at_instances)

@@ -62,6 +62,12 @@ def test_stacked_lattice_and_wake_equal_the_per_surface_loop():
     got = stacking.concat_map(fn, surfaces, axis=1)["x"]
     want = jnp.concatenate([fn(s)["x"] for s in surfaces], axis=1)
     np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=0, atol=1e-14)
+    # each: the per-surface outputs, unstacked
+    got = stacking.each(fn, surfaces)
+    assert len(got) == len(surfaces)
+    for g, s in zip(got, surfaces, strict=True):
+        np.testing.assert_allclose(np.asarray(g["x"]), np.asarray(fn(s)["x"]), rtol=0,
+                                   atol=1e-14)
 
 
 def _index_forms(top: GridTopology, gamma, w):

@@ -57,6 +57,19 @@ def stacked(surfaces):
         tree, [jnp.stack([jnp.asarray(v) for v in vs]) for vs in zip(*leaves, strict=True)])
 
 
+def each(fn, surfaces):
+    """``[fn(s) for s in surfaces]``, with ``fn`` traced once for each run of surfaces of
+    one signature (:func:`runs`): ``vmap`` over the stacked run, its outputs unstacked."""
+    out = []
+    for a, b in runs(surfaces):
+        if b - a == 1:
+            out.append(fn(surfaces[a]))
+            continue
+        y = jax.vmap(fn)(stacked(surfaces[a:b]))
+        out.extend(jax.tree_util.tree_map(lambda v, i=i: v[i], y) for i in range(b - a))
+    return out
+
+
 def concat_map(fn, surfaces, axis=0):
     """``fn(surface)`` of every surface, each output leaf concatenated over the surfaces
     along ``axis`` (as ``jnp.concatenate([fn(s) for s in surfaces], axis)``), with ``fn``

@@ -57,16 +57,20 @@ def stacked(surfaces):
         tree, [jnp.stack([jnp.asarray(v) for v in vs]) for vs in zip(*leaves, strict=True)])
 
 
+def _per_run(fn, surfaces):
+    """``[(k, y), ...]`` for each run (:func:`runs`): ``y = fn(s)`` for a run of one surface
+    (``k = 1``, as it is), else ``fn`` under ``vmap`` over the stacked run (leaves ``[k, ...]``)."""
+    return [(b - a, fn(surfaces[a]) if b - a == 1 else jax.vmap(fn)(stacked(surfaces[a:b])))
+            for a, b in runs(surfaces)]
+
+
 def each(fn, surfaces):
     """``[fn(s) for s in surfaces]``, with ``fn`` traced once for each run of surfaces of
     one signature (:func:`runs`): ``vmap`` over the stacked run, its outputs unstacked."""
     out = []
-    for a, b in runs(surfaces):
-        if b - a == 1:
-            out.append(fn(surfaces[a]))
-            continue
-        y = jax.vmap(fn)(stacked(surfaces[a:b]))
-        out.extend(jax.tree_util.tree_map(lambda v, i=i: v[i], y) for i in range(b - a))
+    for k, y in _per_run(fn, surfaces):
+        out.extend([y] if k == 1 else
+                   [jax.tree_util.tree_map(lambda v, i=i: v[i], y) for i in range(k)])
     return out
 
 
@@ -76,19 +80,14 @@ def concat_map(fn, surfaces, axis=0):
     traced once for each run of surfaces of one signature (:func:`runs`): ``vmap`` over the
     stacked run, the run's axis merged into ``axis``. A run of one surface calls ``fn`` on it
     as it is."""
-    parts = []
-    for a, b in runs(surfaces):
-        if b - a == 1:
-            parts.append(fn(surfaces[a]))
-            continue
-        y = jax.vmap(fn)(stacked(surfaces[a:b]))
 
-        def merge(v):
-            ax = axis % (v.ndim - 1)
-            v = jnp.moveaxis(v, 0, ax)
-            return v.reshape(v.shape[:ax] + (-1,) + v.shape[ax + 2:])
+    def merge(v):
+        ax = axis % (v.ndim - 1)
+        v = jnp.moveaxis(v, 0, ax)
+        return v.reshape(v.shape[:ax] + (-1,) + v.shape[ax + 2:])
 
-        parts.append(jax.tree_util.tree_map(merge, y))
+    parts = [y if k == 1 else jax.tree_util.tree_map(merge, y)
+             for k, y in _per_run(fn, surfaces)]
     if len(parts) == 1:
         return parts[0]
     return jax.tree_util.tree_map(lambda *v: jnp.concatenate(v, axis=axis), *parts)

@@ -6,6 +6,7 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import fduvlm as f
 from fduvlm.cases import rotor_case
@@ -39,9 +40,11 @@ def test_runs_group_surfaces_that_differ_only_in_values_and_names():
 def test_stacked_lattice_and_wake_equal_the_per_surface_loop():
     case = _rotor(3).replace(inflow="freestream")
     times = harmonic.instance_times(case.harmonics, case.omega)
-    for t in np.asarray(times):
-        got = bound_state(case, t)
-        loop = [surface_lattice(s, t, case.omega) for s in case.surfaces]
+    stacked_fn = jax.jit(bound_state)
+    loop_fn = jax.jit(lambda c, t: [surface_lattice(s, t, c.omega) for s in c.surfaces])
+    for t in times:
+        got = stacked_fn(case, t)
+        loop = loop_fn(case, t)
         for k, v in got.items():
             want = jnp.concatenate([d[k] for d in loop])
             assert v.shape == want.shape
@@ -111,3 +114,50 @@ def test_a_rotors_program_does_not_grow_with_its_blades():
     # per blade only the stacking of its leaves (a few per leaf); a loop over the blades
     # would repeat the whole lattice and wake (several hundred equations a blade)
     assert six - two < 0.1 * two, (two, six)
+
+
+def _singletons(surfaces):
+    return [(i, i + 1) for i in range(len(surfaces))]
+
+
+@pytest.mark.slow
+def test_stacked_solves_equal_the_per_surface_solves(monkeypatch):
+    """End to end: with every run cut to one surface (the per-surface program of 7d0f368), a
+    rotor on its inflow wake, the gradient of a rotor's thrust, a biplane of two user meshes
+    in plunge and the periodic free wake's residual and preconditioner give the stacked
+    program's answers to round-off."""
+    from fduvlm.core import freewake as fw
+    from fduvlm.core.uvlm import solve_case
+
+    rotor = _rotor(3)
+    light = _rotor(2).replace(inflow="freestream")  # the gradient without the thrust root
+    mesh = f.Wing(span=4.0, root_chord=1.0, nc=2, ns=4).nodes()
+    pl = f.Plunge(0.2, (0.0, 0.0, 1.0))
+    biplane = f.Case(
+        (f.Surface(f.MeshGeometry.from_array(mesh), pl, name="lower"),
+         f.Surface(f.MeshGeometry.from_array(np.asarray(mesh) + [0.3, 0.0, 1.0]), pl,
+                   name="upper")),
+        f.Flow((2.0, 0.0, 0.0), 1.2), omega=1.5, harmonics=1)
+    free = fw.free_case(_rotor(2).replace(harmonics=0, flow=f.Flow((0.0, 0.0, -2.0), 1.225)))
+    assert stacking.runs(biplane.surfaces) == [(0, 2)]
+
+    def answers():
+        out = {}
+        for name, c in (("rotor", rotor), ("biplane", biplane)):
+            s = jax.jit(lambda c: solve_case(c))(c)
+            out[name] = (s.gamma, s.mean["CT"] if name == "rotor" else s.mean["CL"])
+        g = jax.jit(jax.grad(lambda c: solve_case(c).mean["CT"]))(light)
+        out["grad"] = jnp.concatenate([jnp.ravel(x) for x in jax.tree_util.tree_leaves(g)])
+        Y = fw.prescribed_start(free)
+        R = jax.jit(lambda c, y: fw.residual(c, y))(free, Y)
+        out["free"] = (R, jax.jit(lambda c, r: fw.precondition(c)[0](r))(free, R))
+        return jax.tree_util.tree_map(np.asarray, out)
+
+    stacked = answers()
+    monkeypatch.setattr(stacking, "runs", _singletons)
+    monkeypatch.setattr(fw, "runs", _singletons)
+    loop = answers()
+    for k, v in stacked.items():
+        for a, b in zip(jax.tree_util.tree_leaves(v), jax.tree_util.tree_leaves(loop[k]),
+                        strict=True):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * np.abs(b).max(), err_msg=k)

@@ -34,7 +34,7 @@ from .inflow import momentum_wake, rotor_axes
 from .influence import lattice_velocity, shares_bound_factor
 from .solve import harmonic_solve
 from .stacking import concat_map, runs, stacked
-from .topology import case_topology
+from .topology import case_topology, join_runs
 from .uvlm import assemble, shed_circulation, solve_case
 from .wake import prescribed_wake, trailing_edge
 
@@ -59,7 +59,8 @@ def _runs(case):
 
 def _split(case, Y, rows=None):
     """Node rows ``Y[M, N, 3]`` (surface after surface, ``rows`` rows each; default the
-    ``nw`` unknown rows) -> per run ``[M, k, rows, ns+1, 3]``."""
+    ``nw`` unknown rows) -> per run ``[M, k, rows, ns+1, 3]`` (the inverse:
+    :func:`~fduvlm.core.topology.join_runs`)."""
     rows = case_topology(case).nw if rows is None else rows
     out, off = [], 0
     M = Y.shape[0]
@@ -68,11 +69,6 @@ def _split(case, Y, rows=None):
         out.append(Y[:, off:off + n].reshape(M, b - a, rows, ns + 1, 3))
         off += n
     return out
-
-
-def _join(parts):
-    """Inverse of :func:`_split`: per-run ``[M, k, rows, ns+1, 3]`` -> ``[M, N, 3]``."""
-    return jnp.concatenate([p.reshape(p.shape[0], -1, 3) for p in parts], axis=1)
 
 
 def trailing_edges(case, times):
@@ -89,13 +85,13 @@ def full_nodes(case, times, Y):
     """Wake nodes ``[M, Nw, 3]`` (global layout of :func:`topology.topology`) from the unknown
     rows ``Y[M, Nu, 3]`` and the trailing edges."""
     te = trailing_edges(case, times)
-    return _join([jnp.concatenate([f[:, :, None], y], axis=2)
+    return join_runs([jnp.concatenate([f[:, :, None], y], axis=2)
                   for f, y in zip(te, _split(case, Y), strict=True)])
 
 
 def unknowns(case, X):
     """Rows 1..nw of every surface of wake nodes ``X[M, Nw, 3]``: ``Y[M, Nu, 3]``."""
-    return _join([g[:, :, 1:] for g in _split(case, X, case_topology(case).nw + 1)])
+    return join_runs([g[:, :, 1:] for g in _split(case, X, case_topology(case).nw + 1)])
 
 
 def prescribed_start(case):
@@ -224,7 +220,7 @@ def extended_nodes(case, X, far_rows):
         hist = jax.vmap(lambda jj, sh=sh, last=last: sh.points(last, -jj), out_axes=2)(j)
         far = hist + (j * dt)[None, None, :, None, None] * u[None, :, None, None, :]
         parts.append(jnp.concatenate([Xs, far], axis=2))
-    return _join(parts)
+    return join_runs(parts)
 
 
 def state(case, Y, far_rows=0):
@@ -253,7 +249,7 @@ def residual(case, Y, far_rows=0):
     Z = s["X"] + case.dt * s["V"]  # where each node is one step later
     Zs = [g[:, :, :-1] for g in _split(case, Z, case_topology(case).nw + 1)]
     SY = [sh.points(y, 1) for sh, y in zip(shifts(case), _split(case, Y), strict=True)]
-    return _join(SY) - _join(Zs)
+    return join_runs(SY) - join_runs(Zs)
 
 
 def residual_scale(case, Y):
@@ -271,7 +267,7 @@ def residual_scale(case, Y):
 
 
 def _rows_apply(case, shs, Y, fn):
-    return _join([fn(p, sh) for p, sh in zip(_split(case, Y), shs, strict=True)])
+    return join_runs([fn(p, sh) for p, sh in zip(_split(case, Y), shs, strict=True)])
 
 
 def precondition(case):

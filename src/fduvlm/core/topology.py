@@ -113,15 +113,12 @@ def _grid_blocks(top: GridTopology, n_nodes: int):
     if not top.blocks:
         return None
     out, off = [], 0
-    for _, nr, ns in top.blocks:
-        if out and out[-1][2:] == [nr, ns]:
-            out[-1][1] += 1
-        else:
-            out.append([off, 1, nr, ns])
-        off += (nr + 1) * (ns + 1)
+    for _, k, nr, ns in top.block_runs():  # the runs of equal grids, with their node offsets
+        out.append((off, k, nr, ns))
+        off += k * (nr + 1) * (ns + 1)
     if off != n_nodes:
         return None
-    out = tuple(tuple(r) for r in out)
+    out = tuple(out)
     idx = np.arange(n_nodes)[:, None]
     a, b = _sliced(idx, out)
     ok = (a.shape[0] == top.seg_a.size and np.array_equal(a[:, 0], top.seg_a)

@@ -6,7 +6,8 @@ panels, cosine spanwise; N = 3; 40 steps per period, a wake of 2 periods (80 row
 Compared: the prescribed wake, the paper's z amplitude alone (Dz, 8 control points in eta),
 the default tensor product (8 x 4, all Cartesian families and the shed-phase parts of the
 c families, theory eq. 13.8), the periodic free wake solved as a root at full resolution
-(theory sec. 14; N = 3 instances with the trigonometric shift of eq. 14.1) and the free-wake
+(theory sec. 14; N = 3 instances with the trigonometric shift of eq. 14.1; the first period
+free, the second its far wake, eq. 14.9) and the free-wake
 marching twin (6 periods; its loads with the spectral dG/dt of its last period, theory eq.
 12.2a).
 
@@ -50,7 +51,12 @@ def main():
         t0 = time.perf_counter()
         ff = optimize_wake(case, shape, method="lbfgs", maxiter=args.iterations)
         runs[label] = (ff, f.solve(ff.case, label), time.perf_counter() - t0)
-    free = solve_free(case, "periodic free wake")
+    # the periodic free wake: one period (40 rows) free and one period of far wake (theory
+    # eq. 14.9) continuing it. With all 80 rows free the far rows roll up and Anderson stalls
+    # near a relative residual of 1e-2 (N = 3 does not carry their time content); the free
+    # first period alone converges, to the free march's loads
+    free = solve_free(case.replace(wake_rows=40), "periodic free wake", far_rows=40,
+                      maxiter=400)
     fw = free.extra["wake"]
     t0 = time.perf_counter()
     fm, _ = f.march_results(case, "free-wake marching", periods=6, wake="free")

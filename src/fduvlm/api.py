@@ -166,15 +166,41 @@ class Results:
         out.update(self.extra)
         return out
 
+    def _header(self, rotor):
+        """The instances and the frequency: a steady wing is one instance and has no
+        frequency; a rotor at N = 0 is steady in the frame that turns with it (theory 15.8)."""
+        flow = self.extra
+        if not self.harmonics and not rotor:
+            return "steady (1 instance)"
+        what = ("1 instance: steady in the rotating frame" if not self.harmonics
+                else f"{2 * self.harmonics + 1} instances")
+        out = f"N={self.harmonics} ({what}), omega={self.omega:.6g} rad/s"
+        if "reduced_frequency" in flow:
+            out += f", reduced frequency k={flow['reduced_frequency']:.4g}"
+        if "advance_ratio" in flow:
+            out += f", advance ratio mu={flow['advance_ratio']:.4g}"
+        return out
+
     def summary(self):
         """One line per coefficient (mean and first-harmonic amplitude, or the value of a
         steady case; rotors print CT, CQ, CP, wings CL, CD, CY, Cm and a moving wing's CPin),
         the performance figures, the wake and wall times."""
-        lines = [f"{self.name}: method={self.method}, N={self.harmonics} "
-                 f"({2 * self.harmonics + 1} instances), omega={self.omega:.6g} rad/s"]
         rotor = "CT" in self.mean
+        lines = [f"{self.name}: method={self.method}, " + self._header(rotor)]
         names = ROTOR_COEFFICIENTS if rotor else tuple(
             k for k in WING_COEFFICIENTS if k in self.mean)
+        # values below ROUND_OFF of the largest coefficient are round-off (a symmetric
+        # case's side force, an axial rotor's harmonics): printed as 0, results.json keeps them
+        floor = ROUND_OFF * max((float(np.max(np.abs(self.coefficients[k])))
+                                 for k in names if k in self.coefficients), default=0.0)
+        shown = []
+
+        def fmt(x):
+            if abs(x) <= floor:
+                shown.append(x)
+                return f"{'0':>13}"
+            return f"{x + 0.0: .6e}"
+
         for k in names:
             v = float(self.mean[k])
             f = np.asarray(self.fourier[k])
@@ -182,9 +208,13 @@ class Results:
                 continue
             if self.harmonics:
                 amp = float(np.hypot(f[1], f[2]))
-                lines.append(f"  {k:>4}: mean {v + 0.0: .6e}   1st-harmonic amplitude {amp:.6e}")
+                lines.append(f"  {k:>4}: mean {fmt(v)}   1st-harmonic amplitude "
+                             f"{fmt(amp).strip()}")
             else:
-                lines.append(f"  {k:>4}: {v + 0.0: .6e}")
+                lines.append(f"  {k:>4}: {fmt(v)}")
+        if shown:
+            lines.append(f"  0: round-off, |x| <= {floor:.1e} ({ROUND_OFF:.0e} of the largest "
+                         "coefficient; results.json keeps the values)")
         perf = self.extra.get("performance", {})
         if perf:
             lines.append("  " + ", ".join(f"{k.replace('_', ' ')} {v:.4g}"
@@ -201,6 +231,8 @@ class Results:
                          f"{w.get('compile', 0):.3f} s, solve {w.get('solve', 0):.4f} s")
         return "\n".join(lines)
 
+
+ROUND_OFF = 1e-10  # summary(): |x| below this share of the largest coefficient prints as 0
 
 UNITS = {"time": "s", "period": "s", "omega": "rad/s", "dt": "s", "force": "N",
          "moment": "N m (about reference.point)", "circulation": "m^2/s",

@@ -340,3 +340,47 @@ def test_figures_drawn_in_their_own_process_equal_those_drawn_here(tmp_path, mon
             (tmp_path / "here" / name).read_bytes()
     assert sorted(os.listdir(tmp_path / "fallback")) == ["circulation.png", "coefficients.png",
                                                          "results.json"]
+
+
+def _results(harmonics, coefficients, extra):
+    """A Results of given coefficient histories (only what summary() reads)."""
+    import numpy as np
+
+    from fduvlm.api import Results
+    from fduvlm.core import harmonic
+
+    four = {k: np.asarray(harmonic.to_fourier(np.asarray(v, float), harmonics))
+            for k, v in coefficients.items()}
+    return Results(name="t", method="frequency", harmonics=harmonics, omega=2.0, time=None,
+                   coefficients={k: np.asarray(v, float) for k, v in coefficients.items()},
+                   fourier=four, mean={k: float(v[0]) for k, v in four.items()}, force=None,
+                   moment=None, gamma=None, gamma_te=None, gamma_wake=None, bound_nodes=[],
+                   wake_nodes=[], surface_gamma=[], surface_wake_gamma=[], shapes=((1, 1),),
+                   wake_rows=1, dt=0.1, extra=extra)
+
+
+def test_summary_says_steady_and_prints_round_off_as_zero():
+    """A steady wing's header names no frequency; values below 1e-10 of the largest
+    coefficient print as 0 with a note, larger small values (an aliased mean, 1e-7) as
+    numbers; a rotor's header gives N, the instances and its advance ratio."""
+    import numpy as np
+
+    wing = _results(0, {"CL": [0.4], "CD": [6.5e-3], "CY": [3e-17], "Cm": [-2e-9]}, {})
+    text = wing.summary()
+    head = text.splitlines()[0]
+    assert "steady (1 instance)" in head and "omega" not in head, head
+    lines = {ln.split(":")[0].strip(): ln for ln in text.splitlines()[1:]}
+    assert lines["CY"].split(":")[1].split() == ["0"], text
+    assert "-2.000000e-09" in lines["Cm"] and "4.000000e-01" in lines["CL"], text
+    assert "round-off" in text and wing.coefficients["CY"][0] == 3e-17
+    t = np.arange(5) * 2 * np.pi / 5
+    rotor = _results(2, {"CT": 0.02 + 1e-15 * np.cos(t), "CQ": 0.01 + 1e-3 * np.cos(t),
+                         "CP": 0.01 + 1e-3 * np.cos(t)}, {"advance_ratio": 0.2})
+    text = rotor.summary()
+    assert "N=2 (5 instances), omega=2 rad/s, advance ratio mu=0.2" in text.splitlines()[0]
+    ct, cq = (next(ln for ln in text.splitlines() if ln.strip().startswith(k))
+              for k in ("CT:", "CQ:"))
+    assert ct.rstrip().endswith("amplitude 0") and "1.000000e-03" in cq, text
+    assert "round-off" in text
+    clean = _results(0, {"CL": [0.4], "CD": [6.5e-3]}, {})
+    assert "round-off" not in clean.summary()

@@ -329,16 +329,19 @@ def performance(case, mean):
     """Period-mean performance figures (theory eq. 8.8, :func:`~fduvlm.core.loads.
     performance_figures`) where they mean something: for a moving wing the propulsive
     efficiency ``eta = -CD / CPin`` (thrust power over the input power of the motion) where
-    it thrusts; for a rotor with positive thrust and power the hover figure of merit
-    ``FM = CT^1.5 / (sqrt(2) CP)`` and, in axial climb, the climb efficiency
-    ``CT lambda_c / CP``."""
+    it thrusts; for a rotor in axial flight (hover or climb: the freestream along its axis,
+    ``Case.steady_in_rotor_frame``) with positive thrust and power the hover figure of merit
+    ``FM = CT^1.5 / (sqrt(2) CP)`` and, in climb, the climb efficiency ``CT lambda_c / CP``.
+    Edgewise, FM is not reported: its bound FM <= 1 is the hover actuator disk's, and the
+    induced power of a disk falls with the advance ratio (Glauert), so a sound solve can
+    exceed it there."""
     from .core.loads import performance_figures
 
     figs = {k: float(v) for k, v in performance_figures(
         case, {k: float(v) for k, v in mean.items()}).items()}
     out = {}
     if case.rotor is not None:
-        if mean["CT"] > 0 and mean["CP"] > 0:
+        if mean["CT"] > 0 and mean["CP"] > 0 and case.steady_in_rotor_frame(traced_ok=True):
             out["figure_of_merit"] = figs["figure_of_merit"]
             if figs["climb_efficiency"] > 0:
                 out["climb_efficiency"] = figs["climb_efficiency"]

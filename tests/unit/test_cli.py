@@ -384,3 +384,23 @@ def test_summary_says_steady_and_prints_round_off_as_zero():
     assert "round-off" in text
     clean = _results(0, {"CL": [0.4], "CD": [6.5e-3]}, {})
     assert "round-off" not in clean.summary()
+
+
+def test_rotor_figures_of_merit_only_in_axial_flight():
+    """The figure of merit and the climb efficiency (theory 8.8) are reported for a rotor in
+    hover and axial climb, not edgewise, where the hover bound FM <= 1 does not hold (it was
+    reported there, FM 2.9, and warned about as unphysical)."""
+    from fduvlm.api import flags, performance
+    from fduvlm.cases import rotor_case
+
+    mean = {"CT": 0.01, "CQ": 1e-3, "CP": 1e-3}
+    kw = dict(radius=1.0, chord=0.1, blades=2, pitch=0.3, omega=20.0, nc=1, ns=3,
+              harmonics=1, inflow="freestream")
+    climb = performance(rotor_case(advance_ratio=0.2, flow="axial", **kw), mean)
+    assert set(climb) == {"figure_of_merit", "climb_efficiency"}
+    assert abs(climb["figure_of_merit"] - 0.01**1.5 / (2**0.5 * 1e-3)) < 1e-12
+    hover = performance(rotor_case(advance_ratio=0.0, **kw).replace(harmonics=0), mean)
+    assert set(hover) == {"figure_of_merit"} and flags(hover) == []
+    edge = rotor_case(advance_ratio=0.2, flow="edgewise", **kw)
+    assert performance(edge, {**mean, "CP": 1e-5}) == {}
+    assert flags(performance(edge, {**mean, "CP": 1e-5})) == []

@@ -200,6 +200,19 @@ def check_positive(name: str, value, allow_zero: bool = False):
     return value
 
 
+ROTATION_SENSE = ("must be > 0: a rotor turns about its axis by the right-hand rule and "
+                  "thrusts along it; for the other sense of rotation solve its mirror image "
+                  "in the mirrored flow (the same CT, CQ and CP) rather than negate omega")
+
+
+def check_rotor_omega(name: str, value):
+    """A rotor's rotational speed: positive, with what to do for the other sense."""
+    check_scalar(name, value)
+    if not _is_traced(value) and float(value) <= 0:
+        raise FduvlmInputError(name, value, ROTATION_SENSE)
+    return value
+
+
 def check_ramp_periods(ramp, periods, spectral: bool = True):
     """The one check of the marching twin's start-up ramp ``solver.ramp_periods`` (the case
     file, :func:`~fduvlm.reference.march` and :func:`~fduvlm.reference.march_results`): one

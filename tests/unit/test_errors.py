@@ -269,3 +269,14 @@ def test_messages_in_the_callers_terms(tmp_path):
     with contextlib.redirect_stderr(err):
         assert main(["run", str(path), "-o", str(tmp_path / "out"), "-q"]) == 2
     assert "invalid surface.span = -4.0" in err.getvalue() and "Wing" not in err.getvalue()
+
+
+def test_a_rotor_turning_the_other_way_is_told_what_to_do():
+    """omega <= 0 on a rotor (builder, Case.replace, case file) says why and what instead."""
+    from fduvlm.cases import rotor_case
+    from fduvlm.errors import FduvlmInputError
+
+    for build in (lambda: rotor_case(omega=-20.0), lambda: rotor_case().replace(omega=-3.0),
+                  lambda: rotor_case().replace(omega=0.0)):
+        with pytest.raises(FduvlmInputError, match="right-hand rule.*mirror image"):
+            build()

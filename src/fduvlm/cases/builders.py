@@ -10,7 +10,7 @@ from ..core.case import Case, Flow, Surface
 from ..core.defaults import default_wake, rotor_reference, wing_reference
 from ..core.geometry import RotorBlade, Wing
 from ..core.kinematics import Rotation, Steady
-from ..errors import check_finite, check_int, check_positive
+from ..errors import check_finite, check_int, check_rotor_omega
 
 
 def steady_wing_case(span=8.0, chord=1.0, alpha=0.08726646259971647, nc=4, ns=16,
@@ -86,7 +86,7 @@ def rotor_case(radius=0.8, chord=0.2, blades=2, pitch=0.7853981633974483, omega=
     of eq. 15.7, Landgrebe's wake in hover and slow climb), ``far_rows`` / ``far_step`` its
     far wake (None: 10 revolutions, 3 steps a row); ``tip_chord``, ``spacing`` and
     ``spacing_chordwise`` as for :class:`~fduvlm.RotorBlade`."""
-    check_positive("motion.omega", omega)
+    check_rotor_omega("motion.omega", omega)
     check_finite("advance_ratio", advance_ratio)
     surfs = rotor_surfaces(radius, chord, blades, pitch, twist, root_cutout, nc, ns, hub, axis,
                            tip_chord, spacing, spacing_chordwise)

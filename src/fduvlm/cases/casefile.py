@@ -20,6 +20,7 @@ from ..errors import (
     check_name,
     check_positive,
     check_ramp_periods,
+    check_rotor_omega,
     check_vector3,
 )
 from .builders import default_wake, rotor_reference, rotor_surfaces, wing_reference
@@ -134,7 +135,7 @@ def _motion(m, where, surface_kind, wing, hub, speed=1.0):
                                    f"not both (omega = {omega})")
         if omega is None:
             omega = rpm * 2 * math.pi / 60
-        check_positive(f"{where}.omega", omega)
+        check_rotor_omega(f"{where}.omega", omega)
         axis = _vec(m, "axis", where, (0.0, 0.0, 1.0))
         check_vector3(f"{where}.axis", axis, nonzero=True)
         return Rotation(tuple(hub), axis), omega

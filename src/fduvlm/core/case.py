@@ -17,6 +17,7 @@ from ..errors import (
     check_name,
     check_positive,
     check_range,
+    check_rotor_omega,
     check_vector3,
     owned,
 )
@@ -269,7 +270,9 @@ class Case:
             if self.rotor is not None:
                 self.rotor.validate()
             check_int("solver.harmonics", self.harmonics, 0)
-            if self.moving:
+            if self.rotor is not None:
+                check_rotor_omega("motion.omega", self.omega)
+            elif self.moving:
                 check_positive("motion.omega", self.omega)
         if self.core_length is None:
             try:  # traced or not yet valid surfaces: none (the reference chord, or validate()
@@ -454,7 +457,9 @@ class Case:
         from .wake import check_shape_for
 
         check_shape_for(self.wake_shape, self.surfaces)
-        if self.moving:
+        if self.rotor is not None:
+            check_rotor_omega("motion.omega", self.omega)
+        elif self.moving:
             check_positive("motion.omega", self.omega)
         else:
             check_positive("omega", self.omega)

@@ -201,3 +201,110 @@ def test_periodic_free_wake_half_equals_whole():
         a, b = np.asarray(whole.fourier[k]), np.asarray(half.fourier[k])
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * np.abs(a).max(), err_msg=k)
     assert half.to_dict()["mesh"]["panels_spanwise"] == 2
+
+
+# --- a rotor's cyclic symmetry in axial flight (theory eq. 3.9) ----------------------------
+
+
+def _rotor_same(full, sym, rtol=1e-12):
+    """Circulation, rotor coefficients, force and moment of the cyclic solve against the
+    whole rotor's (the in-plane components vanish by symmetry: their round-off is measured
+    against the largest force and moment)."""
+    g = np.abs(np.asarray(full.gamma)).max()
+    np.testing.assert_allclose(sym.gamma, full.gamma, rtol=0, atol=rtol * g)
+    for k in ("CT", "CQ", "CP"):
+        w = np.asarray(full.coefficients[k])
+        np.testing.assert_allclose(sym.coefficients[k], w, rtol=0,
+                                   atol=rtol * np.abs(w).max(), err_msg=k)
+    for k in ("force", "moment"):
+        w = np.asarray(getattr(full, k))
+        np.testing.assert_allclose(getattr(sym, k), w, rtol=0, atol=rtol * np.abs(w).max(),
+                                   err_msg=k)
+
+
+@pytest.mark.slow
+def test_rotor_blade_symmetry_equals_the_whole_rotor():
+    """A 3-blade hovering rotor on its Landgrebe wake (N = 0, the thrust root of eq. 15.5)
+    and a 2-blade tapered, twisted rotor in climb on its freestream wake (N = 1): the first
+    blade's unknowns with the others as its images give the whole rotor's circulation,
+    coefficients, force and moment (1e-12, 1e-10), from 1/N_b of the collocation points."""
+    from fduvlm.core import cyclic
+    from fduvlm.core.uvlm import assemble
+
+    hover = rotor_case(radius=1.0, chord=0.1, blades=3, pitch=math.radians(8.0), omega=20.0,
+                       advance_ratio=0.0, nc=1, ns=4, harmonics=0, spacing="cosine")
+    climb = rotor_case(radius=1.0, chord=0.1, tip_chord=0.06, twist=-0.2, blades=2,
+                       pitch=0.6, omega=20.0, advance_ratio=0.3, nc=1, ns=4, harmonics=1,
+                       inflow="freestream")
+    # the circulation to 1e-12; the loads to 1e-10: the torque is a small part of forces
+    # of the order of the lift, so the round-off of the turned lattice (its nodes 1 ulp from
+    # the builder's blades) reaches CQ at 2e-11 (the whole rotor on the images, no
+    # reduction: 2.2e-11; the whole rotor's own instances spread by 5e-12), and the hover
+    # thrust root is converged to 1e-12 of c (eq. 15.5)
+    for case in (hover, climb):
+        sym = case.replace(symmetry="blades")
+        full, half = SOLVE(case), SOLVE(sym)
+        assert float(full.mean["CT"]) > 1e-3
+        g = np.abs(np.asarray(full.gamma)).max()
+        np.testing.assert_allclose(half.gamma, full.gamma, rtol=0, atol=1e-12 * g)
+        _rotor_same(full, half, 1e-10)
+        nb, P = len(case.surfaces), 4 * len(case.surfaces)
+        s = assemble(cyclic.view(sym), thrust=jnp.asarray(4e-3))
+        assert s["A"].shape[-2:] == (P // nb, P // nb) and s["C"].shape[1] == P // nb
+        assert s["C"].shape[-1] == 4  # the first blade's trailing-edge strips
+
+
+@pytest.mark.slow
+def test_rotor_blade_symmetry_gradients_are_the_whole_rotors():
+    """d(mean CT, mean CP)/d(collective pitch, twist, omega) of the cyclic solve equal the
+    whole rotor's to 1e-10 (a parameter every blade shares); the other blades' own inputs are
+    not read (the symmetric model's derivatives go through the first blade's, eq. 3.9)."""
+    case = rotor_case(radius=1.0, chord=0.1, blades=3, pitch=0.3, omega=20.0,
+                      advance_ratio=0.25, nc=1, ns=4, harmonics=0, inflow="freestream")
+    params = [P.pitch(), P.twist(), P.omega()]
+    x0 = jnp.asarray([0.3, -0.1, 20.0])
+
+    def outputs(c):
+        def fn(x):
+            m = f.solve_case(P.apply(c, params, [x[0], x[1], x[2]])).mean
+            return jnp.stack([m["CT"], m["CP"]])
+        return jax.jit(jax.jacrev(fn))(x0)
+
+    full, sym = outputs(case), outputs(case.replace(symmetry="blades"))
+    np.testing.assert_allclose(sym, full, rtol=1e-10, atol=1e-10 * np.abs(full).max())
+    assert np.all(np.abs(full) > 1e-8)
+
+    def ct_of_second_blade_pitch(p):
+        s = case.surfaces
+        blade = f.Surface(s[1].geometry.replace(pitch=p), s[1].motion, s[1].name)
+        c = case.replace(surfaces=(s[0], blade) + s[2:], symmetry="blades")
+        return f.solve_case(c).mean["CT"]
+
+    assert float(jax.jit(jax.grad(ct_of_second_blade_pitch))(0.3)) == 0.0
+
+
+def test_rotor_cases_without_cyclic_symmetry_are_refused():
+    base = dict(radius=1.0, chord=0.1, blades=3, pitch=0.2, omega=20.0, nc=1, ns=4,
+                harmonics=0)
+    hover = rotor_case(advance_ratio=0.0, **base)
+    edge = rotor_case(advance_ratio=0.2, flow="edgewise", **{**base, "harmonics": 1})
+    _refused(edge.replace(symmetry="blades"), "axial flight")
+    _refused(plunging_wing_case(harmonics=1).replace(symmetry="blades"), "rotors")
+    _refused(rotor_case(advance_ratio=0.0, **{**base, "blades": 1}).replace(
+        symmetry="blades"), "two or more")
+    s = hover.surfaces
+    moved = f.Surface(s[1].geometry.replace(azimuth=s[1].geometry.azimuth + 0.01),
+                      s[1].motion, s[1].name)
+    _refused(hover.replace(surfaces=(s[0], moved, s[2]), symmetry="blades"), "blade1",
+             "2 pi b / N_b")
+    _refused(hover.replace(surfaces=(s[0], s[2], s[1]), symmetry="blades"), "sense of rotation")
+    climb = rotor_case(advance_ratio=0.3, inflow="freestream", **base)
+    shaped = climb.replace(wake_shape=f.WakeShape.prescribed("cylindrical", ncp=4, ncp_span=2))
+    _refused(shaped.replace(symmetry="blades"), "force-free")
+    sym = climb.replace(symmetry="blades")
+    with pytest.raises(f.FduvlmInputError, match="time-marching twin"):
+        march(sym, periods=1)
+    from fduvlm.freewake import solve_free
+
+    with pytest.raises(f.FduvlmInputError, match="periodic free wake"):
+        solve_free(sym.replace(harmonics=1))

@@ -177,7 +177,8 @@ class RotorReference:
         return self
 
 
-SYMMETRIES = ("none", "xz")  # xz: mirror symmetry about the plane y = 0 (theory sec. 3.7)
+SYMMETRIES = ("none", "xz", "blades")  # xz: mirror symmetry about the plane y = 0 (theory
+# sec. 3.7); blades: a rotor's cyclic symmetry in axial flight (theory eq. 3.9)
 
 
 @pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "precision",
@@ -211,6 +212,10 @@ class Case:
     symmetric about the plane ``y = 0`` (every surface, its motion and the flow) on the
     ``y >= 0`` half of its lattice with the other half as its mirror image (theory sec. 3.7):
     the same answer as the whole lattice, with half the unknowns and half the interactions.
+    ``symmetry = "blades"`` solves a rotor in axial flight whose blades are one blade repeated
+    every ``2 pi / N_b`` with the first blade's circulation on all (theory eq. 3.9): the
+    whole rotor's answer with ``1 / N_b`` of the unknowns and interactions; its derivatives
+    are the symmetric model's, through the first blade's inputs.
     ``wake_core`` (left out: the bound core) is the wake segments' own core, a fraction of
     ``core_length`` like ``core`` (theory eq. 3.2c: a tip vortex's physical core).
     ``rigid_motion`` (found when the case is built; :meth:`replace` with new surfaces finds it
@@ -439,6 +444,10 @@ class Case:
                 "leave it out")
         if self.symmetry == "xz":
             self._check_mirror()
+        if self.symmetry == "blades":
+            from .cyclic import check
+
+            check(self)
         from .parallel import check_devices
 
         check_devices(self.devices)

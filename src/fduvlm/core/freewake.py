@@ -106,6 +106,9 @@ def prescribed_start(case):
 def free_case(case):
     """The case as the free wake sees it: the prescribed (freestream) wake as its reference
     and no model far wake (the free wake has its own, eq. 14.9)."""
+    from .cyclic import refuse
+
+    refuse(case, "the periodic free wake (every blade's wake nodes are its unknowns)")
     if case.wake_model == "freestream" and not case.far_rows:
         return case
     return case.replace(inflow="freestream", wake_model="freestream", far_rows=0)

@@ -120,8 +120,10 @@ def rotor_axes(case):
 def solidity(case):
     """Thrust-weighted solidity ``sigma = N_b c_mean / (pi R)`` from the blades' chords."""
     chords = []
+    from .cyclic import unwrap
+
     for s in case.surfaces:
-        g = s.geometry
+        g = unwrap(s.geometry)  # a cyclic rotor's images are the first blade's (eq. 3.9)
         c0 = getattr(g, "chord", None)
         if c0 is None:
             return case.reference.area / (jnp.pi * case.rotor.radius**2)

@@ -130,14 +130,21 @@ def influence(case, top: Topology, geo, wnodes, W, share=True):
     the bound AIC is built once, at the first instance, and returned as ``A[1, P, P]``: the
     harmonic solve (:func:`~fduvlm.core.solve.harmonic_solve`) takes it as every
     instance's."""
+    from . import cyclic
+
     ab, bb = segments(geo["nodes"], top.bound)
     aw, bw = segments(wnodes, top.wake)
     k = slice(0, 1) if share and shares_bound_aic(case) else slice(None)  # eq. 7.5a
-    A = normalwash(case, geo["colloc"][k], geo["normal"][k], ab[k], bb[k],
-                   top.bound.rings_from_segments)
+    pts, nrm = geo["colloc"], geo["normal"]
+    if cyclic.enabled(case):  # the first blade's collocation points only (eq. 3.9a)
+        p0, _ = cyclic.first_blade(top, cyclic.blade_count(case))
+        pts, nrm = pts[:, :p0], nrm[:, :p0]
+    A = normalwash(case, pts[k], nrm[k], ab[k], bb[k], top.bound.rings_from_segments)
     # the wake rings (row-interleaved, [P, nw * nte]) folded with W_i[nw, M] -> [P, M, nte]
-    C = normalwash(case, geo["colloc"], geo["normal"], aw, bw, top.wake.rings_from_segments,
-                   fold=W, rc2=wake_core_sq(case))
+    C = normalwash(case, pts, nrm, aw, bw, top.wake.rings_from_segments, fold=W,
+                   rc2=wake_core_sq(case))
+    if cyclic.enabled(case):
+        return cyclic.reduce_influence(A, C, cyclic.blade_count(case))
     return A, C
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from . import cyclic
 from .bound_mesh import load_fractions, ring_centroids
 from .geometry import MIRROR, rotor_frame
 from .influence import lattice_velocity
@@ -41,6 +42,11 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     # the loaded segments only: the spanwise segments of the last ring row carry none, and
     # the velocity (most of a solve's loads, theory 8.1b) is not evaluated there
     k = np.flatnonzero(~top.bound.trailing_span)
+    rings = slice(None)
+    if cyclic.enabled(case):  # the first blade's segments and rings (eq. 3.9b)
+        nb = cyclic.blade_count(case)
+        k = k[k < top.bound.seg_a.shape[0] // nb]
+        rings = slice(0, cyclic.first_blade(top, nb)[0])
     seg_a, seg_b = top.bound.seg_a[k], top.bound.seg_b[k]
     ab, bb = (x[:, k] for x in segments(geo["nodes"], top.bound))
     gb = top.bound.segment_strengths(G)[..., k]
@@ -51,15 +57,17 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     v_ind = lattice_velocity(case, top, mid, geo["nodes"], wnodes, G, Gw)
     v_rel = v_inf - mid_dot + v_ind
     f_seg = rho * gb[..., None] * jnp.cross(v_rel, bb - ab)
-    f_ring = rho * (Gdot * geo["area"])[..., None] * geo["normal"]
+    f_ring = rho * (Gdot * geo["area"])[:, rings, None] * geo["normal"][:, rings]
     ref = jnp.asarray(case.reference.point, dtype=float)
     force = jnp.sum(f_seg, axis=1) + jnp.sum(f_ring, axis=1)
     moment = jnp.sum(jnp.cross(mid - ref, f_seg), axis=1) + jnp.sum(
-        jnp.cross(geo["centroid"] - ref, f_ring), axis=1)
+        jnp.cross(geo["centroid"][:, rings] - ref, f_ring), axis=1)
     power = -(jnp.sum(f_seg * mid_dot, axis=(1, 2))
-              + jnp.sum(f_ring * ring_centroids(top, geo_dot["nodes"]), axis=(1, 2)))
+              + jnp.sum(f_ring * ring_centroids(top, geo_dot["nodes"])[:, rings], axis=(1, 2)))
     if case.symmetry == "xz":
         return mirror_loads(force, moment, power, ref)
+    if cyclic.enabled(case):
+        return cyclic.rotor_loads(case, force, moment, power, ref)
     return force, moment, power
 
 

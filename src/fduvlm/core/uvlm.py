@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 
 from ..errors import _is_traced
-from . import harmonic
+from . import cyclic, harmonic
 from .bound_mesh import bound_states
 from .geometry import pytree
 from .inflow import has_thrust_root, inflow_solution
@@ -114,11 +114,18 @@ def solve_at(case, wake=None, thrust=None) -> Solution:
     """:func:`solve_case` on a given wake ``wake[M, Nw, 3]`` or, for a rotor's inflow wake,
     on the one built for the thrust coefficient ``thrust`` (eq. 15.1; the thrust root, eq.
     15.5, calls it once per secant step), without the entry's validation."""
+    case = cyclic.view(case)  # a rotor's cyclic symmetry: the first blade's images (3.9)
     s = assemble(case, wake, thrust)
     top = s["top"]
     N = case.harmonics
-    G = harmonic_solve(s["A"], s["C"], jnp.asarray(top.te), s["b"], case.devices,
-                       shares_bound_factor(case))
+    te, b = jnp.asarray(top.te), s["b"]
+    if cyclic.enabled(case):  # the first blade's unknowns, every blade's circulation (3.9a)
+        nb = cyclic.blade_count(case)
+        p0, nte0 = cyclic.first_blade(top, nb)
+        te, b = te[:nte0], b[:, :p0]
+    G = harmonic_solve(s["A"], s["C"], te, b, case.devices, shares_bound_factor(case))
+    if cyclic.enabled(case):
+        G = jnp.tile(G, (1, nb))
     Gw, force, moment, coef = loads(case, top, s["geo"], s["geo_dot"], s["wake"], s["W"], G)
     four = {k: harmonic.to_fourier(v, N) for k, v in coef.items()}
     mean = {k: v[0] for k, v in four.items()}

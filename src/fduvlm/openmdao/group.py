@@ -66,11 +66,16 @@ class UVLMGroup(om.Group):
         if ff is None:
             ff = shaped(case)
         free = self.options["free_wake"]
+        from ..core import cyclic
         from ..errors import FduvlmInputError
 
         whole = not free and not shaped(case) and (case.wake_model != "freestream"
                                                    or case.far_rows)
         staged = self.options["staged"]
+        if staged and cyclic.enabled(case):
+            cyclic.refuse(case, "the stages (staged=True): leave staged=None, one whole-solve "
+                          "stage")
+        whole = whole or cyclic.enabled(case)
         if staged and whole:
             raise FduvlmInputError(
                 "staged", True,

@@ -199,6 +199,9 @@ def march(case, periods: int = 5, wake: str = "prescribed", keep_all: bool = Fal
     always).
     """
     case.validate()
+    from ..core.cyclic import refuse
+
+    refuse(case, "the time-marching twin (it marches every blade)")
     periods = check_int("solver.periods", periods, 1)
     check_choice("wake.model", wake, ("prescribed", "free"))
     if wake == "prescribed" and (case.wake_model != "freestream" or case.far_rows):

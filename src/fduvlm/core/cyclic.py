@@ -1,0 +1,218 @@
+"""Cyclic symmetry of a rotor in axial flight (theory eq. 3.9): ``Case.symmetry = "blades"``.
+
+A rotor whose N_b blades are one blade repeated every ``2 pi / N_b`` about its axis, each
+turning about that axis through the hub in a freestream along it, is steady in the frame that
+turns with it (theory 15.8) and maps onto itself under the turn that takes blade b to blade
+b + 1: every blade carries the first blade's circulation at every instance. The solve then
+
+- builds the blades after the first as its images (:class:`BladeImage`: the first blade's
+  geometry and motion turned by ``2 pi b / N_b``), so that every derivative is the
+  symmetric model's, taken through the first blade's inputs (as the mirror half's are,
+  eq. 3.7d: the other blades' inputs are not read);
+- imposes flow tangency at the first blade's collocation points only, against every blade's
+  rings, with the columns of the blades' rings summed (eq. 3.9a): ``P / N_b`` unknowns and
+  ``1 / N_b`` of the influence pairs;
+- takes the loads of the first blade's segments and rings and turns them into the rotor's
+  (eq. 3.9b).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, replace
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import FduvlmInputError, _is_traced
+from .geometry import Geometry, nodes_at_rest, pytree, rotate
+
+SYMMETRY_TOL = 1e-9  # relative to the rotor radius: a blade and the first blade's image agree
+
+
+@pytree()
+@dataclass(frozen=True)
+class BladeImage(Geometry):
+    """The geometry ``blade`` turned by ``angle`` (rad) about ``axis`` through ``hub``: blade
+    b of a rotor solved with cyclic symmetry is the first blade's image at ``2 pi b / N_b``
+    (theory eq. 3.9). Built by the solve (:func:`view`), not by users."""
+
+    blade: Geometry = None
+    angle: float = 0.0
+    hub: tuple = (0.0, 0.0, 0.0)
+    axis: tuple = (0.0, 0.0, 1.0)
+
+    @property
+    def nc(self):
+        """Chordwise panels of the first blade."""
+        return self.blade.nc
+
+    @property
+    def ns(self):
+        """Spanwise panels of the first blade."""
+        return self.blade.ns
+
+    @property
+    def name(self):
+        """The first blade's name."""
+        return self.blade.name
+
+    def nodes(self):
+        """The first blade's nodes ``[nc+1, ns+1, 3]`` at t = 0, turned by ``angle``."""
+        h = jnp.asarray(self.hub, dtype=float)
+        return h + rotate(self.blade.nodes() - h, jnp.asarray(self.axis, dtype=float),
+                          self.angle)
+
+    def span_fractions(self):
+        """The first blade's collocation fractions (eq. 4.7a)."""
+        return self.blade.span_fractions()
+
+
+def enabled(case) -> bool:
+    """True if ``case`` is solved with cyclic symmetry (``symmetry = "blades"``)."""
+    return case.symmetry == "blades"
+
+
+def blade_count(case) -> int:
+    """N_b, the rotor's blades (every surface is one)."""
+    return len(case.surfaces)
+
+
+def unwrap(geometry):
+    """The first blade's geometry behind an image (the geometry itself otherwise)."""
+    return geometry.blade if isinstance(geometry, BladeImage) else geometry
+
+
+def view(case):
+    """The symmetric model of ``case`` (eq. 3.9): the surfaces after the first replaced by its
+    images turned by ``2 pi b / N_b``, with its motion. Not validated again (the case was);
+    a case already in this form, or without cyclic symmetry, is returned as it is."""
+    if not enabled(case) or all(isinstance(s.geometry, BladeImage)
+                                for s in case.surfaces[1:]):
+        return case
+    s0, nb, rot = case.surfaces[0], blade_count(case), case.rotor
+    images = tuple(replace(s, geometry=BladeImage(s0.geometry, 2.0 * math.pi * b / nb,
+                                                  rot.hub, rot.axis), motion=s0.motion)
+                   for b, s in enumerate(case.surfaces) if b > 0)
+    out = copy.copy(case)
+    object.__setattr__(out, "surfaces", (s0,) + images)
+    return out
+
+
+def check(case):
+    """Refuse ``symmetry = "blades"`` where the solve it chooses would not be the whole
+    rotor's: not a rotor, one blade, a motion that is not steady in the rotating frame
+    (edgewise or oblique flight, a surface that does more than turn about the axis), a shaped
+    (force-free) wake, blades of different lattices, or blades that are not the first one
+    repeated every ``2 pi / N_b`` about the axis in the sense of rotation (to 1e-9 of the
+    radius; values under a trace were checked where the case entered)."""
+    name = "solver.symmetry"
+    if case.rotor is None:
+        raise FduvlmInputError(name, "blades", "is for rotors (a case with a rotor "
+                               "reference); a wing's mirror symmetry is 'xz'")
+    nb = blade_count(case)
+    if nb < 2:
+        raise FduvlmInputError(name, "blades", "needs two or more blades (one surface each); "
+                               "this rotor has one: use 'none'")
+    if not case.steady_in_rotor_frame(traced_ok=True):
+        raise FduvlmInputError(
+            name, "blades", "needs a rotor in axial flight: every surface turning about the "
+            "rotor axis through the hub (a Rotation) in a freestream along the axis, where every "
+            "blade carries the same circulation; edgewise or oblique flight, or another motion, "
+            "breaks it: use 'none'")
+    if case.wake_shape is not None:
+        raise FduvlmInputError(name, "blades", "is not available with a shaped (force-free) "
+                               "wake: use 'none'")
+    s0 = case.surfaces[0]
+    for s in case.surfaces[1:]:
+        if (s.nc, s.ns) != (s0.nc, s0.ns) or not np.array_equal(
+                np.asarray(s.span_fractions()), np.asarray(s0.span_fractions())):
+            raise FduvlmInputError(
+                name, "blades", f"needs identical blades: surface {s.name!r} has {s.nc} x "
+                f"{s.ns} panels (or another spanwise spacing) against {s0.nc} x {s0.ns} of "
+                f"{s0.name!r}: use 'none'")
+    leaves = [case.rotor.hub, case.rotor.axis] + [
+        s.geometry for s in case.surfaces if not isinstance(s.geometry, BladeImage)]
+    import jax
+
+    if any(_is_traced(x) for x in jax.tree_util.tree_leaves(leaves)):
+        return
+    h = np.asarray(case.rotor.hub, dtype=float)
+    e = np.asarray(case.rotor.axis, dtype=float)
+    e = e / np.linalg.norm(e)
+    X0 = np.asarray(nodes_at_rest(s0.geometry), dtype=float)
+    tol = SYMMETRY_TOL * float(case.rotor.radius)
+    for b, s in enumerate(case.surfaces[1:], start=1):
+        want = h + (X0 - h) @ _turn(np, e, 2.0 * math.pi * b / nb).T
+        err = float(np.max(np.abs(np.asarray(nodes_at_rest(s.geometry), float) - want)))
+        if err > tol:
+            raise FduvlmInputError(
+                name, "blades",
+                f"needs every blade to be the first one turned by 2 pi b / N_b about the rotor "
+                f"axis (blade order in the sense of rotation): surface {s.name!r} (b = {b}) "
+                f"lies up to {err:.3g} m from the image of {s0.name!r} at "
+                f"{360.0 * b / nb:.6g} deg: use 'none'")
+
+
+def refuse(case, what):
+    """Refuse a cyclic-symmetric ``case`` in ``what`` (the time-marching twin, the periodic
+    free wake, the OpenMDAO stages): they solve every blade (use ``symmetry = "none"``)."""
+    if enabled(case):
+        raise FduvlmInputError(
+            "solver.symmetry", "blades",
+            f"is taken by the frequency solve and its derivatives (fduvlm.solve, solve_case, "
+            f"the OpenMDAO whole-solve stage), not by {what}: use 'none' there")
+
+
+def first_blade(top, nb):
+    """``(P0, nte0)``: the first blade's rings and trailing-edge strips in the lattice of
+    ``N_b`` equal blades ``top`` (numpy, static). Rings and strips are laid out blade by
+    blade, the first blade's first; checked, since the reductions of eq. 3.9a rely on it."""
+    te = np.asarray(top.te)
+    P, nte = int(top.n_rings), te.shape[0]
+    p0, nte0 = P // nb, nte // nb
+    want = (te[:nte0][None, :] + p0 * np.arange(nb)[:, None]).reshape(-1)
+    if P % nb or nte % nb or not np.array_equal(te, want):
+        raise AssertionError("cyclic symmetry: the rings are not laid out blade by blade")
+    return p0, nte0
+
+
+def reduce_influence(A, C, nb):
+    """The first blade's rows of the bound AIC ``A[k, P0, P]`` and folded wake influence
+    ``C[M, P0, M, nte]`` with every blade's columns summed onto the first blade's (eq. 3.9a):
+    ``[k, P0, P0]`` and ``[M, P0, M, nte / N_b]`` (rings and trailing-edge strips blade by
+    blade)."""
+    k, p0 = A.shape[0], A.shape[1]
+    A = A.reshape(k, p0, nb, p0).sum(axis=2)
+    M, nte = C.shape[0], C.shape[-1]
+    C = C.reshape(M, p0, M, nb, nte // nb).sum(axis=3)
+    return A, C
+
+
+def _turn(xp, e, angle):
+    """Rodrigues' matrix of the turn by ``angle`` about the unit vector ``e`` (eq. 4.5)."""
+    c, s = math.cos(angle), math.sin(angle)
+    K = xp.stack([xp.stack([0.0 * e[0], -e[2], e[1]]), xp.stack([e[2], 0.0 * e[0], -e[0]]),
+                  xp.stack([-e[1], e[0], 0.0 * e[0]])])
+    return c * xp.eye(3) + s * K + (1.0 - c) * xp.outer(e, e)
+
+
+def turns(case, dtype=float):
+    """The turns ``R_b [N_b, 3, 3]`` that take the first blade to blade b (eq. 3.9)."""
+    e = jnp.asarray(case.rotor.axis, dtype=dtype)
+    e = e / jnp.linalg.norm(e)
+    nb = blade_count(case)
+    return jnp.stack([_turn(jnp, e, 2.0 * math.pi * b / nb) for b in range(nb)]).astype(dtype)
+
+
+def rotor_loads(case, force, moment, power, ref):
+    """The rotor's force, moment about ``ref`` and power ``[M, ...]`` from the first blade's
+    (eq. 3.9b): ``F = S F_0``, ``M_ref = S M_0,h + (h - ref) x S F_0`` with ``S = sum_b R_b``
+    and ``M_0,h = M_0 + (ref - h) x F_0`` the first blade's moment about the hub, ``P = N_b
+    P_0``."""
+    S = jnp.sum(turns(case, force.dtype), axis=0)
+    h = jnp.asarray(case.rotor.hub, dtype=force.dtype)
+    m_hub = moment + jnp.cross(ref - h, force)
+    F = force @ S.T
+    return F, m_hub @ S.T + jnp.cross(h - ref, F), blade_count(case) * power

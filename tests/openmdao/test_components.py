@@ -197,3 +197,24 @@ def test_options_are_typed(om_wing):
 
     with pytest.raises(TypeError, match="option 'case'"):
         LoadsComp(case=None)
+
+
+def test_cyclic_rotor_is_one_whole_solve_stage_equal_to_the_whole_rotor():
+    """A rotor with symmetry = "blades" (theory eq. 3.9) runs as the whole-solve stage: its
+    mean CT and its reverse total d CT / d pitch equal the whole rotor's (1e-10); the staged
+    chain, which solves every blade, refuses it."""
+    from fduvlm.cases import rotor_case
+
+    case = rotor_case(radius=1.0, chord=0.1, blades=3, pitch=0.3, omega=20.0,
+                      advance_ratio=0.25, nc=1, ns=4, harmonics=0, inflow="freestream")
+    out = []
+    for c in (case, case.replace(symmetry="blades")):
+        prob = problem(c, params=(P.pitch(),))
+        t = prob.compute_totals(["CT_mean"], ["pitch"], driver_scaling=False)
+        t = t[("CT_mean", "pitch")]
+        out.append((float(prob["CT_mean"][0]), float(np.ravel(t)[0])))
+    assert [type(s).__name__ for s in prob.model.uvlm.system_iter(recurse=False)] == [
+        "SolveComp"]
+    np.testing.assert_allclose(out[1], out[0], rtol=1e-10)
+    with pytest.raises(FduvlmInputError, match="staged=True"):
+        problem(case.replace(symmetry="blades"), params=(P.pitch(),), staged=True)

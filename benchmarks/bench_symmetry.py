@@ -3,8 +3,12 @@ the compiled solve and the reverse-mode gradient of mean CD with respect to ever
 (min of ``REPEATS`` calls, alternating the two), and how far the answers move.
 
 Cases: the paper's plunging wing (AR 4, 4 x 16 panels, plunge c/4, k = 0.5, N = 3, 80 rows)
-and an 8 x 32 plunging wing at N = 3 (the precision benchmark's case).
-Run: python benchmarks/bench_symmetry.py
+and an 8 x 32 plunging wing at N = 3 (the precision benchmark's case). Then a rotor's cyclic
+symmetry in axial flight (theory eq. 3.10, ``symmetry = "blades"``) against the whole rotor:
+hovering rotors of 2, 3 and 4 blades on their Landgrebe wake (N = 0, the thrust root of eq.
+15.5) and a 4-blade rotor climbing on its freestream wake; the solve and the gradient of mean
+CT and CP with respect to collective pitch, twist and omega.
+Run: python benchmarks/bench_symmetry.py [--rotors-only]
 """
 
 import jax
@@ -56,11 +60,66 @@ def compare(label, case):
     for name, _, a, b in broken:
         print(f"    {name:50s} whole {a: .3e}   half {b: .3e}")
 
+def compare_rotor(label, case):
+    """The whole rotor against its first blade with the others as images (eq. 3.10)."""
+    import jax.numpy as jnp
+
+    from fduvlm import parameters as P
+
+    params = [P.pitch(), P.twist(), P.omega()]
+    x0 = jnp.asarray([float(case.surfaces[0].geometry.pitch),
+                      float(case.surfaces[0].geometry.twist), float(case.omega)])
+
+    def means(c):
+        m = f.solve_case(c).mean
+        return jnp.stack([m["CT"], m["CP"]])
+
+    solve = jax.jit(f.solve_case)
+    grad = jax.jit(lambda c: jax.jacrev(lambda x: means(P.apply(c, params, [x[0], x[1],
+                                                                          x[2]])))(x0))
+    cases = {"whole": case, "blades": case.replace(symmetry="blades").validate()}
+    best, out = side_by_side(cases, {"solve": solve, "gradient": grad}, REPEATS)
+    nb = len(case.surfaces)
+    print(f"{label}: {nb} blades x {case.surfaces[0].nc} x {case.surfaces[0].ns} panels, "
+          f"N = {case.harmonics}, {case.wake_rows} + {case.far_rows} far rows, "
+          f"wake {case.wake_model}")
+    for k in ("solve", "gradient"):
+        a, b = best["whole", k], best["blades", k]
+        print(f"  {k:8s} whole {a * 1e3:8.2f} ms   first blade {b * 1e3:8.2f} ms   "
+              f"speed-up {a / b:5.2f}x")
+    sw, sb = out["whole"][0], out["blades"][0]
+    g = np.abs(np.asarray(sw.gamma)).max()
+    gw, gb = np.asarray(out["whole"][1]), np.asarray(out["blades"][1])
+    print(f"  circulation differs by {np.abs(sw.gamma - sb.gamma).max() / g:.1e}; "
+          + ", ".join(f"{k} {abs(float(sw.mean[k]) / float(sb.mean[k]) - 1):.1e}"
+                      for k in ("CT", "CQ", "CP"))
+          + f"; gradient {np.abs(gw - gb).max() / np.abs(gw).max():.1e} of its largest entry")
+
+
+def rotors():
+    import math
+
+    from fduvlm.cases import rotor_case
+
+    for nb in (2, 3, 4):
+        compare_rotor(f"hover, {nb} blades", rotor_case(
+            radius=1.0, chord=0.1, blades=nb, pitch=math.radians(8.0), omega=20.0,
+            advance_ratio=0.0, nc=2, ns=8, harmonics=0, spacing="cosine"))
+    compare_rotor("climb (the paper's rotor, 4 blades, N = 0)", rotor_case(
+        blades=4, harmonics=0, nc=2, ns=8, spacing="cosine"))
+
+
 def main():
+    import sys
+
+    if "--rotors-only" in sys.argv:
+        rotors()
+        return
     compare("paper case", plunging_wing_case(span=4.0, chord=1.0, amplitude=0.25, k=0.5,
                                              nc=4, ns=16, harmonics=3, rows=80))
     compare("8 x 32", plunging_wing_case(span=8.0, chord=1.0, amplitude=0.1, k=0.5, nc=8,
                                          ns=32, harmonics=3, alpha=0.05))
+    rotors()
 
 
 if __name__ == "__main__":

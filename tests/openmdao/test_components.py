@@ -200,7 +200,7 @@ def test_options_are_typed(om_wing):
 
 
 def test_cyclic_rotor_is_one_whole_solve_stage_equal_to_the_whole_rotor():
-    """A rotor with symmetry = "blades" (theory eq. 3.9) runs as the whole-solve stage: its
+    """A rotor with symmetry = "blades" (theory eq. 3.10) runs as the whole-solve stage: its
     mean CT and its reverse total d CT / d pitch equal the whole rotor's (1e-10); the staged
     chain, which solves every blade, refuses it."""
     from fduvlm.cases import rotor_case

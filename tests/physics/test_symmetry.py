@@ -203,7 +203,7 @@ def test_periodic_free_wake_half_equals_whole():
     assert half.to_dict()["mesh"]["panels_spanwise"] == 2
 
 
-# --- a rotor's cyclic symmetry in axial flight (theory eq. 3.9) ----------------------------
+# --- a rotor's cyclic symmetry in axial flight (theory eq. 3.10) ----------------------------
 
 
 def _rotor_same(full, sym, rtol=1e-12):
@@ -258,7 +258,7 @@ def test_rotor_blade_symmetry_equals_the_whole_rotor():
 def test_rotor_blade_symmetry_gradients_are_the_whole_rotors():
     """d(mean CT, mean CP)/d(collective pitch, twist, omega) of the cyclic solve equal the
     whole rotor's to 1e-10 (a parameter every blade shares); the other blades' own inputs are
-    not read (the symmetric model's derivatives go through the first blade's, eq. 3.9)."""
+    not read (the symmetric model's derivatives go through the first blade's, eq. 3.10)."""
     case = rotor_case(radius=1.0, chord=0.1, blades=3, pitch=0.3, omega=20.0,
                       advance_ratio=0.25, nc=1, ns=4, harmonics=0, inflow="freestream")
     params = [P.pitch(), P.twist(), P.omega()]

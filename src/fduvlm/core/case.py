@@ -178,7 +178,7 @@ class RotorReference:
 
 
 SYMMETRIES = ("none", "xz", "blades")  # xz: mirror symmetry about the plane y = 0 (theory
-# sec. 3.7); blades: a rotor's cyclic symmetry in axial flight (theory eq. 3.9)
+# sec. 3.7); blades: a rotor's cyclic symmetry in axial flight (theory eq. 3.10)
 
 
 @pytree(meta=("harmonics", "wake_rows", "core", "core_radius", "memory_budget", "precision",
@@ -213,7 +213,7 @@ class Case:
     ``y >= 0`` half of its lattice with the other half as its mirror image (theory sec. 3.7):
     the same answer as the whole lattice, with half the unknowns and half the interactions.
     ``symmetry = "blades"`` solves a rotor in axial flight whose blades are one blade repeated
-    every ``2 pi / N_b`` with the first blade's circulation on all (theory eq. 3.9): the
+    every ``2 pi / N_b`` with the first blade's circulation on all (theory eq. 3.10): the
     whole rotor's answer with ``1 / N_b`` of the unknowns and interactions; its derivatives
     are the symmetric model's, through the first blade's inputs.
     ``wake_core`` (left out: the bound core) is the wake segments' own core, a fraction of

@@ -1,4 +1,4 @@
-"""Cyclic symmetry of a rotor in axial flight (theory eq. 3.9): ``Case.symmetry = "blades"``.
+"""Cyclic symmetry of a rotor in axial flight (theory eq. 3.10): ``Case.symmetry = "blades"``.
 
 A rotor whose N_b blades are one blade repeated every ``2 pi / N_b`` about its axis, each
 turning about that axis through the hub in a freestream along it, is steady in the frame that
@@ -10,10 +10,10 @@ b + 1: every blade carries the first blade's circulation at every instance. The 
   symmetric model's, taken through the first blade's inputs (as the mirror half's are,
   eq. 3.7d: the other blades' inputs are not read);
 - imposes flow tangency at the first blade's collocation points only, against every blade's
-  rings, with the columns of the blades' rings summed (eq. 3.9a): ``P / N_b`` unknowns and
+  rings, with the columns of the blades' rings summed (eq. 3.10a): ``P / N_b`` unknowns and
   ``1 / N_b`` of the influence pairs;
 - takes the loads of the first blade's segments and rings and turns them into the rotor's
-  (eq. 3.9b).
+  (eq. 3.10b).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ SYMMETRY_TOL = 1e-9  # relative to the rotor radius: a blade and the first blade
 class BladeImage(Geometry):
     """The geometry ``blade`` turned by ``angle`` (rad) about ``axis`` through ``hub``: blade
     b of a rotor solved with cyclic symmetry is the first blade's image at ``2 pi b / N_b``
-    (theory eq. 3.9). Built by the solve (:func:`view`), not by users."""
+    (theory eq. 3.10). Built by the solve (:func:`view`), not by users."""
 
     blade: Geometry = None
     angle: float = 0.0
@@ -85,7 +85,7 @@ def unwrap(geometry):
 
 
 def view(case):
-    """The symmetric model of ``case`` (eq. 3.9): the surfaces after the first replaced by its
+    """The symmetric model of ``case`` (eq. 3.10): the surfaces after the first replaced by its
     images turned by ``2 pi b / N_b``, with its motion. Not validated again (the case was);
     a case already in this form, or without cyclic symmetry, is returned as it is."""
     if not enabled(case) or all(isinstance(s.geometry, BladeImage)
@@ -168,7 +168,7 @@ def refuse(case, what):
 def first_blade(top, nb):
     """``(P0, nte0)``: the first blade's rings and trailing-edge strips in the lattice of
     ``N_b`` equal blades ``top`` (numpy, static). Rings and strips are laid out blade by
-    blade, the first blade's first; checked, since the reductions of eq. 3.9a rely on it."""
+    blade, the first blade's first; checked, since the reductions of eq. 3.10a rely on it."""
     te = np.asarray(top.te)
     P, nte = int(top.n_rings), te.shape[0]
     p0, nte0 = P // nb, nte // nb
@@ -180,7 +180,7 @@ def first_blade(top, nb):
 
 def reduce_influence(A, C, nb):
     """The first blade's rows of the bound AIC ``A[k, P0, P]`` and folded wake influence
-    ``C[M, P0, M, nte]`` with every blade's columns summed onto the first blade's (eq. 3.9a):
+    ``C[M, P0, M, nte]`` with every blade's columns summed onto the first blade's (eq. 3.10a):
     ``[k, P0, P0]`` and ``[M, P0, M, nte / N_b]`` (rings and trailing-edge strips blade by
     blade)."""
     k, p0 = A.shape[0], A.shape[1]
@@ -199,7 +199,7 @@ def _turn(xp, e, angle):
 
 
 def turns(case, dtype=float):
-    """The turns ``R_b [N_b, 3, 3]`` that take the first blade to blade b (eq. 3.9)."""
+    """The turns ``R_b [N_b, 3, 3]`` that take the first blade to blade b (eq. 3.10)."""
     e = jnp.asarray(case.rotor.axis, dtype=dtype)
     e = e / jnp.linalg.norm(e)
     nb = blade_count(case)
@@ -208,7 +208,7 @@ def turns(case, dtype=float):
 
 def rotor_loads(case, force, moment, power, ref):
     """The rotor's force, moment about ``ref`` and power ``[M, ...]`` from the first blade's
-    (eq. 3.9b): ``F = S F_0``, ``M_ref = S M_0,h + (h - ref) x S F_0`` with ``S = sum_b R_b``
+    (eq. 3.10b): ``F = S F_0``, ``M_ref = S M_0,h + (h - ref) x S F_0`` with ``S = sum_b R_b``
     and ``M_0,h = M_0 + (ref - h) x F_0`` the first blade's moment about the hub, ``P = N_b
     P_0``."""
     S = jnp.sum(turns(case, force.dtype), axis=0)

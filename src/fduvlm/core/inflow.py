@@ -123,7 +123,7 @@ def solidity(case):
     from .cyclic import unwrap
 
     for s in case.surfaces:
-        g = unwrap(s.geometry)  # a cyclic rotor's images are the first blade's (eq. 3.9)
+        g = unwrap(s.geometry)  # a cyclic rotor's images are the first blade's (eq. 3.10)
         c0 = getattr(g, "chord", None)
         if c0 is None:
             return case.reference.area / (jnp.pi * case.rotor.radius**2)

@@ -136,7 +136,7 @@ def influence(case, top: Topology, geo, wnodes, W, share=True):
     aw, bw = segments(wnodes, top.wake)
     k = slice(0, 1) if share and shares_bound_aic(case) else slice(None)  # eq. 7.5a
     pts, nrm = geo["colloc"], geo["normal"]
-    if cyclic.enabled(case):  # the first blade's collocation points only (eq. 3.9a)
+    if cyclic.enabled(case):  # the first blade's collocation points only (eq. 3.10a)
         p0, _ = cyclic.first_blade(top, cyclic.blade_count(case))
         pts, nrm = pts[:, :p0], nrm[:, :p0]
     A = normalwash(case, pts[k], nrm[k], ab[k], bb[k], top.bound.rings_from_segments)

@@ -43,7 +43,7 @@ def forces_and_moments(case, top, geo, geo_dot, wnodes, G, Gw, Gdot):
     # the velocity (most of a solve's loads, theory 8.1b) is not evaluated there
     k = np.flatnonzero(~top.bound.trailing_span)
     rings = slice(None)
-    if cyclic.enabled(case):  # the first blade's segments and rings (eq. 3.9b)
+    if cyclic.enabled(case):  # the first blade's segments and rings (eq. 3.10b)
         nb = cyclic.blade_count(case)
         k = k[k < top.bound.seg_a.shape[0] // nb]
         rings = slice(0, cyclic.first_blade(top, nb)[0])

@@ -114,12 +114,12 @@ def solve_at(case, wake=None, thrust=None) -> Solution:
     """:func:`solve_case` on a given wake ``wake[M, Nw, 3]`` or, for a rotor's inflow wake,
     on the one built for the thrust coefficient ``thrust`` (eq. 15.1; the thrust root, eq.
     15.5, calls it once per secant step), without the entry's validation."""
-    case = cyclic.view(case)  # a rotor's cyclic symmetry: the first blade's images (3.9)
+    case = cyclic.view(case)  # a rotor's cyclic symmetry: the first blade's images (3.10)
     s = assemble(case, wake, thrust)
     top = s["top"]
     N = case.harmonics
     te, b = jnp.asarray(top.te), s["b"]
-    if cyclic.enabled(case):  # the first blade's unknowns, every blade's circulation (3.9a)
+    if cyclic.enabled(case):  # the first blade's unknowns, every blade's circulation (3.10a)
         nb = cyclic.blade_count(case)
         p0, nte0 = cyclic.first_blade(top, nb)
         te, b = te[:nte0], b[:, :p0]

@@ -392,7 +392,12 @@ def results_from_solution(case, sol, name="case", wall=None, extra=None):
 
 
 def _symmetry_note(case):
-    """What a mirror-symmetric case's results hold (theory 3.7), for results.json."""
+    """What a mirror-symmetric case's results hold (theory 3.7), or how a rotor with cyclic
+    symmetry was solved (theory 3.10), for results.json."""
+    if case.symmetry == "blades":
+        return {"symmetry": {"blades": len(case.surfaces), "solved": "the first blade, the "
+                             "others as its images (theory 3.10)", "lattice": "every blade: "
+                             "circulation, nodes, VTK files and loads of the whole rotor"}}
     if case.symmetry != "xz":
         return {}
     return {"symmetry": {"plane": "y = 0", "lattice": "the y >= 0 half: mesh.panels_spanwise, "

@@ -132,6 +132,8 @@ def _solve_case_file(path, out_dir, vtk, plots, quiet, strict, plotter):
         print(f"fduvlm: {meta['name']}: {meta['method']} method, {m} instance"
               f"{'s' if m > 1 else ''}, {sum(s.nc * s.ns for s in case.surfaces)} panels"
               + (" (the y >= 0 half, mirror symmetry)" if case.symmetry == "xz" else "")
+              + (f" (cyclic symmetry: solved on the first of {len(case.surfaces)} blades)"
+                 if case.symmetry == "blades" else "")
               + ", "
               f"{case.n_wake_rows} wake rows ({meta['wake_model']} wake"
               + (f", {case.wake_model} inflow" if case.wake_model != "freestream" else "")

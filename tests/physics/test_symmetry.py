@@ -308,3 +308,30 @@ def test_rotor_cases_without_cyclic_symmetry_are_refused():
 
     with pytest.raises(f.FduvlmInputError, match="periodic free wake"):
         solve_free(sym.replace(harmonics=1))
+
+
+def test_rotor_case_file_takes_blade_symmetry(tmp_path):
+    from fduvlm.cases.casefile import load_case
+
+    p = tmp_path / "hover.toml"
+    p.write_text("""
+name = "hover"
+[flow]
+velocity = [0.0, 0.0, 0.0]
+[surface]
+kind = "rotor"
+radius = 1.0
+chord = 0.1
+blades = 3
+pitch_deg = 8.0
+panels_chordwise = 1
+panels_spanwise = 4
+[motion]
+kind = "rotor"
+omega = 20.0
+[solver]
+harmonics = 0
+symmetry = "blades"
+""")
+    case = load_case(p)[0]
+    assert case.symmetry == "blades" and len(case.validate().surfaces) == 3

@@ -699,12 +699,19 @@ def _warn(res, note):
     """Warn with ``note`` (at the user's call: the first frame outside this package, the
     caller of :func:`solve`, ``march_results`` or the CLI) and list it in results.json
     ``warnings``."""
+    import contextlib
     import sys
     import warnings
 
     here = str(Path(__file__).resolve().parent)
+    wrappers = str(Path(contextlib.__file__).resolve())  # a context manager used as decorator
+
+    def inside(frame):
+        f = str(Path(frame.f_code.co_filename).resolve())
+        return f.startswith(here) or f == wrappers
+
     level, frame = 2, sys._getframe(1)  # stacklevel 2: the caller of _warn
-    while frame is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(here):
+    while frame is not None and inside(frame):
         level, frame = level + 1, frame.f_back
     warnings.warn(note, RuntimeWarning, stacklevel=level)
     res.extra["warnings"] = res.extra.get("warnings", []) + [note]

@@ -404,3 +404,30 @@ def test_rotor_figures_of_merit_only_in_axial_flight():
     edge = rotor_case(advance_ratio=0.2, flow="edgewise", **kw)
     assert performance(edge, {**mean, "CP": 1e-5}) == {}
     assert flags(performance(edge, {**mean, "CP": 1e-5})) == []
+
+
+def test_solve_warnings_point_at_the_users_call(tmp_path):
+    """A solve's warning is attributed to the caller's line (here: this file), through the
+    package's frames and a context manager used as a decorator (it pointed at contextlib)."""
+    import warnings
+
+    import fduvlm as f
+    from fduvlm.cases import plunging_wing_case
+
+    case = plunging_wing_case(span=4.0, chord=1.0, amplitude=0.1, k=0.5, nc=1, ns=2,
+                              harmonics=1, rows=1)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        f.solve(case)
+    short = [x for x in w if "the wake ends" in str(x.message)]
+    assert short and all(x.filename == __file__ for x in short), [
+        (x.filename, str(x.message)[:60]) for x in w]
+    p = tmp_path / "short.toml"
+    p.write_text(CASE.replace("rows = 12", "rows = 1"))
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        assert main(["run", str(p), "-o", str(tmp_path / "o"), "--no-vtk",
+                     "--no-plots"]) == 0
+    short = [x for x in w if "the wake ends" in str(x.message)]
+    assert short and all(x.filename == __file__ for x in short), [
+        (x.filename, str(x.message)[:60]) for x in w]

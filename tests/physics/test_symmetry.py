@@ -308,6 +308,8 @@ def test_rotor_cases_without_cyclic_symmetry_are_refused():
 
     with pytest.raises(f.FduvlmInputError, match="periodic free wake"):
         solve_free(sym.replace(harmonics=1))
+    with pytest.raises(f.FduvlmInputError, match="a wake given to solve_case"):
+        f.solve_case(sym, wake=jnp.zeros((1, 3 * 5 * sym.wake_rows, 3)))
 
 
 def test_rotor_case_file_takes_blade_symmetry(tmp_path):

@@ -105,6 +105,8 @@ def solve_case(case, wake=None) -> Solution:
     (the lattice at every instance, the wake's proximity)."""
     if entry_is_concrete(case):
         case.validate()
+    if wake is not None:  # a given wake need not be the first blade's repeated (eq. 3.10)
+        cyclic.refuse(case, "a wake given to solve_case")
     if wake is None and has_thrust_root(case):
         return inflow_solution(case)
     return solve_at(case, wake, None)

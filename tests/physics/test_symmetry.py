@@ -299,8 +299,10 @@ def test_rotor_cases_without_cyclic_symmetry_are_refused():
              "2 pi b / N_b")
     _refused(hover.replace(surfaces=(s[0], s[2], s[1]), symmetry="blades"), "sense of rotation")
     climb = rotor_case(advance_ratio=0.3, inflow="freestream", **base)
-    shaped = climb.replace(wake_shape=f.WakeShape.prescribed("cylindrical", ncp=4, ncp_span=2))
-    _refused(shaped.replace(symmetry="blades"), "force-free")
+    for shape, words in ((f.WakeShape.prescribed("cartesian", ncp=4), ("cylindrical",)),
+                         (f.WakeShape.prescribed("cylindrical", ncp=4, origin=(0.1, 0.0, 0.0)),
+                          ("rotor axis", "0.1 m off"))):
+        _refused(climb.replace(wake_shape=shape, symmetry="blades"), *words)
     sym = climb.replace(symmetry="blades")
     with pytest.raises(f.FduvlmInputError, match="time-marching twin"):
         march(sym, periods=1)
@@ -337,3 +339,41 @@ symmetry = "blades"
 """)
     case = load_case(p)[0]
     assert case.symmetry == "blades" and len(case.validate().surfaces) == 3
+
+
+@pytest.mark.slow
+def test_rotor_blade_symmetry_force_free_objective_is_the_whole_rotors():
+    """The force-free objective (eq. 13.6) of a climbing 2-blade rotor with a cylindrical
+    tensor-product wake shape (its shed-phase parts too, 13.8), from the first blade's wake
+    nodes (theory 3.10), equals the whole rotor's, and so does its gradient with respect to
+    the free control points (1e-10); the force-free OpenMDAO group refuses it."""
+    from fduvlm.core.residual import objective, objective_terms, wake_residual
+
+    rotor = rotor_case(radius=1.0, chord=0.12, blades=2, pitch=0.25, omega=20.0,
+                       advance_ratio=0.05, nc=1, ns=4, harmonics=1, rows=18,
+                       inflow="freestream")
+    shape = f.WakeShape.prescribed("cylindrical", ncp=4, ncp_span=2, harmonics=1)
+    x0 = shape.free_vector() + 0.01 * jnp.sin(jnp.arange(shape.n_free()))
+
+    def J(x, c):
+        cc = c.replace(wake_shape=shape.with_free_vector(x))
+        return objective(cc, f.solve_case(cc), {"Dr": 0.1})
+
+    sym = rotor.replace(symmetry="blades")
+    (a, ga), (b, gb) = (jax.jit(jax.value_and_grad(lambda x, c=c: J(x, c)))(x0)
+                        for c in (rotor, sym))
+    np.testing.assert_allclose(float(b), float(a), rtol=1e-10)
+    np.testing.assert_allclose(gb, ga, rtol=0, atol=1e-10 * float(jnp.max(jnp.abs(ga))))
+    c = sym.replace(wake_shape=shape.with_free_vector(x0))
+    sol = SOLVE(c)
+    assert wake_residual(c, sol).shape[1] == sol.wake_nodes.shape[1] // 2
+    np.testing.assert_allclose(float(jnp.sum(objective_terms(c, sol, {"Dr": 0.1}) ** 2)),
+                               float(a), rtol=1e-10)
+    import openmdao.api as om
+
+    from fduvlm.openmdao import UVLMGroup
+
+    prob = om.Problem(reports=False)
+    prob.model.add_subsystem("uvlm", UVLMGroup(case=c, parameters=()))
+    with pytest.raises(f.FduvlmInputError, match="force-free group"):
+        prob.setup()

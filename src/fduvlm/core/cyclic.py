@@ -121,9 +121,7 @@ def check(case):
             "rotor axis through the hub (a Rotation) in a freestream along the axis, where every "
             "blade carries the same circulation; edgewise or oblique flight, or another motion, "
             "breaks it: use 'none'")
-    if case.wake_shape is not None:
-        raise FduvlmInputError(name, "blades", "is not available with a shaped (force-free) "
-                               "wake: use 'none'")
+    _check_shape(case, name)
     s0 = case.surfaces[0]
     for s in case.surfaces[1:]:
         if (s.nc, s.ns) != (s0.nc, s0.ns) or not np.array_equal(
@@ -176,6 +174,44 @@ def first_blade(top, nb):
     if P % nb or nte % nb or not np.array_equal(te, want):
         raise AssertionError("cyclic symmetry: the rings are not laid out blade by blade")
     return p0, nte0
+
+
+def _check_shape(case, name):
+    """A shaped (force-free) wake keeps the symmetry where it is the same about every blade:
+    the cylindrical families about the rotor axis (eq. 13.4: radial scale, axial drift,
+    swirl, in the shed phase too). The Cartesian families scale x, y and z apart, which a
+    turn about the axis does not keep."""
+    shape = case.wake_shape
+    if shape is None:
+        return
+    if shape.frame != "cylindrical":
+        raise FduvlmInputError(
+            name, "blades", f"needs a shaped wake that every blade sees alike: the cylindrical "
+            f"families about the rotor axis (wake.frame = 'cylindrical'), not {shape.frame!r} "
+            "ones: use 'none'")
+    import jax
+
+    leaves = [shape.origin, shape.axis, case.rotor.hub, case.rotor.axis]
+    if any(_is_traced(x) for x in jax.tree_util.tree_leaves(leaves)):
+        return
+    e = np.asarray(case.rotor.axis, float) / np.linalg.norm(np.asarray(case.rotor.axis, float))
+    a = np.asarray(shape.axis, float) / np.linalg.norm(np.asarray(shape.axis, float))
+    d = np.asarray(shape.origin, float) - np.asarray(case.rotor.hub, float)
+    off = float(np.linalg.norm(d - (d @ e) * e))
+    if abs(a @ e) < 1 - 1e-12 or off > SYMMETRY_TOL * float(case.rotor.radius):
+        raise FduvlmInputError(
+            name, "blades", f"needs the shaped wake's cylinder on the rotor axis: wake axis "
+            f"{tuple(np.round(a, 12).tolist())} and origin {off:.3g} m off the axis through the "
+            "hub (give wake.origin = the hub and wake.axis = the rotor axis): use 'none'")
+
+
+def first_wake(case, top):
+    """The first blade's wake nodes, ``slice`` into the wake node array (per surface blocks,
+    the first blade's first; static)."""
+    sl = top.wake_node_slices[0]
+    if sl.start != 0:
+        raise AssertionError("cyclic symmetry: the wake nodes are not laid out blade by blade")
+    return sl
 
 
 def reduce_influence(A, C, nb):

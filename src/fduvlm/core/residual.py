@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from . import harmonic
+from . import cyclic, harmonic
 from .influence import lattice_velocity
 from .loads import reference_speed
 from .topology import case_topology
@@ -26,18 +26,23 @@ from .wake_geometry import wake_nodes_and_velocity
 
 
 def wake_residual(case, sol):
-    """Residual ``r[M, Nw, 3]`` (eq. 13.5) for a solution ``sol`` of ``case``."""
+    """Residual ``r[M, Nw, 3]`` (eq. 13.5) for a solution ``sol`` of ``case``. A rotor with
+    cyclic symmetry (theory eq. 3.10) gives the first blade's nodes only, ``[M, Nw/N_b, 3]``:
+    every other blade's residual is its turn, of the same size."""
+    case = cyclic.view(case)
     times = harmonic.instance_times(case.harmonics, case.omega)
     X, U = wake_nodes_and_velocity(case, times)
+    at = cyclic.first_wake(case, case_topology(case)) if cyclic.enabled(case) else slice(None)
     return residual_at(case, X, U, sol.bound_nodes, sol.gamma,
-                       sol.gamma_wake.reshape(X.shape[0], -1))
+                       sol.gamma_wake.reshape(X.shape[0], -1), at)
 
 
-def residual_at(case, X, U, bound_nodes, G, Gw):
+def residual_at(case, X, U, bound_nodes, G, Gw, at=slice(None)):
     """Eq. 13.5 from arrays: wake nodes ``X[M, Nw, 3]`` and marker velocities ``U``, bound
-    ring nodes ``[M, Nn, 3]``, circulations ``G[M, P]`` and ``Gw[M, nw*nte]``."""
-    v = lattice_velocity(case, case_topology(case), X, bound_nodes, X, G, Gw)
-    return U - jnp.asarray(case.flow.velocity, dtype=float) - v
+    ring nodes ``[M, Nn, 3]``, circulations ``G[M, P]`` and ``Gw[M, nw*nte]``; at the nodes
+    ``at`` (a slice of the node axis; all by default)."""
+    v = lattice_velocity(case, case_topology(case), X[:, at], bound_nodes, X, G, Gw)
+    return U[:, at] - jnp.asarray(case.flow.velocity, dtype=float) - v
 
 
 def row_weights(case):
@@ -58,10 +63,15 @@ def objective_terms(case, sol, reg=None):
 
 
 def residual_terms(case, r, reg=None):
-    """:func:`objective_terms` from a residual ``r[M, Nw, 3]`` already evaluated."""
+    """:func:`objective_terms` from a residual ``r[M, Nw, 3]`` already evaluated (a rotor
+    with cyclic symmetry: the first blade's ``[M, Nw/N_b, 3]``, its terms scaled by
+    ``sqrt(N_b)``, so that J is the whole rotor's, eq. 3.10)."""
     w = row_weights(case)
     u = reference_speed(case)
     scale = jnp.sqrt(r.shape[0] * jnp.sum(w)) * u
+    if cyclic.enabled(case) and r.shape[1] < w.shape[0]:
+        nb = cyclic.blade_count(case)
+        w, scale = w[:r.shape[1]], scale / jnp.sqrt(float(nb))
     parts = [(jnp.sqrt(w)[None, :, None] * r).reshape(-1) / scale]
     if case.wake_shape is not None and reg:
         for n, P in case.wake_shape.control.items():

@@ -75,6 +75,9 @@ class UVLMGroup(om.Group):
         if staged and cyclic.enabled(case):
             cyclic.refuse(case, "the stages (staged=True): leave staged=None, one whole-solve "
                           "stage")
+        if shaped(case) and cyclic.enabled(case):  # the force-free residual is a stage
+            cyclic.refuse(case, "the force-free group (its wake residual is a stage of the "
+                          "staged chain); fduvlm.forcefree.optimize_wake takes it")
         whole = whole or cyclic.enabled(case)
         if staged and whole:
             raise FduvlmInputError(

@@ -104,7 +104,8 @@ def check(case):
     """Refuse ``symmetry = "blades"`` where the solve it chooses would not be the whole
     rotor's: not a rotor, one blade, a motion that is not steady in the rotating frame
     (edgewise or oblique flight, a surface that does more than turn about the axis), a shaped
-    (force-free) wake, blades of different lattices, or blades that are not the first one
+    (force-free) wake other than cylindrical about the rotor axis (:func:`_check_shape`),
+    blades of different lattices, or blades that are not the first one
     repeated every ``2 pi / N_b`` about the axis in the sense of rotation (to 1e-9 of the
     radius; values under a trace were checked where the case entered)."""
     name = "solver.symmetry"
@@ -205,9 +206,9 @@ def _check_shape(case, name):
             "hub (give wake.origin = the hub and wake.axis = the rotor axis): use 'none'")
 
 
-def first_wake(case, top):
-    """The first blade's wake nodes, ``slice`` into the wake node array (per surface blocks,
-    the first blade's first; static)."""
+def first_wake(top):
+    """The first blade's wake nodes, ``slice`` into the wake node array of ``top`` (per
+    surface blocks, the first blade's first; static)."""
     sl = top.wake_node_slices[0]
     if sl.start != 0:
         raise AssertionError("cyclic symmetry: the wake nodes are not laid out blade by blade")

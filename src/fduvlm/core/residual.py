@@ -32,7 +32,7 @@ def wake_residual(case, sol):
     case = cyclic.view(case)
     times = harmonic.instance_times(case.harmonics, case.omega)
     X, U = wake_nodes_and_velocity(case, times)
-    at = cyclic.first_wake(case, case_topology(case)) if cyclic.enabled(case) else slice(None)
+    at = cyclic.first_wake(case_topology(case)) if cyclic.enabled(case) else slice(None)
     return residual_at(case, X, U, sol.bound_nodes, sol.gamma,
                        sol.gamma_wake.reshape(X.shape[0], -1), at)
 

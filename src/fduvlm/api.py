@@ -460,18 +460,59 @@ def wake_report(case, sol):
     c = float(sol.wake_thrust)
     ct = float(sol.mean["CT"])
     gap = abs(c - ct)
-    rep.update(thrust_coefficient=c, thrust_residual=gap,
-               converged=bool(gap <= 1e-9 * max(abs(ct), 1e-6)))
-    if ct <= 0:
-        raise FduvlmInputError(
-            "wake.inflow", case.wake_model,
-            f"the rotor gives no thrust (mean CT = {ct:.3g}): an inflow wake model convects the "
-            "wake with the rotor's own thrust; set inflow = 'freestream' for this case")
+    rep.update(thrust_coefficient=c, thrust_residual=gap, converged=thrust_consistent(c, ct))
+    no_thrust = inflow_refusal(case, ct)
+    if no_thrust:
+        raise FduvlmInputError("wake.inflow", case.wake_model, no_thrust)
     if not rep["converged"]:
         warnings.warn(f"the {case.wake_model} wake's thrust iteration stopped at |c - CT| = "
                       f"{gap:.3g} (CT = {ct:.6g}); the wake is not consistent with the loads",
                       RuntimeWarning, stacklevel=3)
     return rep
+
+
+def thrust_consistent(c, ct) -> bool:
+    """True if the thrust coefficient ``c`` an inflow wake was built for equals the solved
+    mean ``ct`` to 1e-9 of ``max(|ct|, 1e-6)`` (the root of eq. 15.5)."""
+    return bool(abs(float(c) - float(ct)) <= 1e-9 * max(abs(float(ct)), 1e-6))
+
+
+def inflow_model(case) -> bool:
+    """True for a rotor whose prescribed wake is one of the inflow models of theory sec. 15
+    (the wake convected by the rotor's own thrust)."""
+    return (case.rotor is not None and case.wake_shape is None
+            and case.wake_model != "freestream")
+
+
+def inflow_refusal(case, ct, length=None):
+    """Why a rotor on an inflow wake model (sec. 15) cannot be represented, or None (eq.
+    15.5a): no positive mean thrust ``ct``, or a thrust too light for the model to carry the
+    wake out of the disk -- the wake's ``length`` (m, eq. 6.2b) gives a truncation estimate
+    above :data:`WAKE_TRUNCATION`. The wake's length is the model's, set by the thrust, not
+    by the rows: near zero thrust the wake stays in the disk and the thrust root (15.5) is
+    spurious (measured: CT of the wrong sign at -2 deg pitch, 4.2 and 0.05 times BEMT at 0.5
+    and 1 deg). The one rule of :func:`fduvlm.solve` and the OpenMDAO solve stage."""
+    ct = float(ct)
+    if ct <= 0:
+        return (f"the rotor gives no thrust (mean CT = {ct:.3g}): an inflow wake model convects "
+                "the wake with the rotor's own thrust; set inflow = 'freestream' for this case")
+    if length is None:
+        return None
+    eps = _truncation(case, float(length), 0.0, 0.0)
+    if not eps > WAKE_TRUNCATION:
+        return None
+    size = f"about {eps:.1%}" if eps < 1.0 else "as much as the loads themselves"
+    far = int(case.far_rows or 0)
+    age = int(case.wake_rows) + far * int(case.far_step)
+    need = age * _length_for(case, WAKE_TRUNCATION_TARGET, 0.0, 0.0) / max(float(length), 1e-300)
+    more = max(far + 1, int(math.ceil((need - int(case.wake_rows)) / int(case.far_step))))
+    return (f"the rotor's thrust (mean CT = {ct:.3g}) is too light for its {case.wake_model} "
+            f"wake to leave the disk: the model convects the wake with the rotor's own thrust, "
+            f"and its last row lies {float(length):.3g} m from its first, so that its end "
+            f"changes the loads by {size} (theory 6.2b, 15.5a); near zero thrust the wake stays "
+            "in the disk and the thrust root is not reliable. Raise the thrust (pitch), give "
+            "the rotor a climb speed, or lengthen the far wake (far_rows >= "
+            f"{more}, now {far}) and check that the answer no longer moves")
 
 
 WAKE_TRUNCATION = 0.02  # an estimated truncation effect above this is flagged (theory 6.2b)
@@ -703,6 +744,9 @@ def post_checks(case, res, perf, incidence, reverse, strict=False):
     else:
         res.extra["wake"] = {"length_m": trunc["length_m"],
                              "truncation_estimate": trunc["truncation_estimate"]}
+    if trunc["flagged"] and inflow_model(case):
+        raise FduvlmInputError("wake.inflow", case.wake_model,
+                               inflow_refusal(case, res.mean["CT"], trunc["length_m"]))
     if trunc["flagged"]:
         note = wake_truncation_note(case, trunc)
         if strict:

@@ -218,3 +218,26 @@ def test_cyclic_rotor_is_one_whole_solve_stage_equal_to_the_whole_rotor():
     np.testing.assert_allclose(out[1], out[0], rtol=1e-10)
     with pytest.raises(FduvlmInputError, match="staged=True"):
         problem(case.replace(symmetry="blades"), params=(P.pitch(),), staged=True)
+
+
+def test_solve_stage_fails_the_point_of_a_thrust_too_light_for_its_inflow_wake():
+    """Theory 15.5a: the whole-solve stage of a hover rotor on its Landgrebe wake raises
+    AnalysisError (a failed point for the driver) where fduvlm.solve refuses the case -- at
+    -2 deg pitch its thrust root was +3.7e-6, returned without a word before -- and solves
+    it again when the driver moves back to 8 deg, with the wake's length as an output."""
+    import math
+
+    from fduvlm.cases import rotor_case
+
+    case = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(8.0), omega=20.0,
+                      advance_ratio=0.0, nc=1, ns=6, harmonics=0, spacing="cosine")
+    prob = problem(case, params=(P.pitch(),))
+    ct8 = float(prob["CT_mean"][0])
+    assert ct8 == pytest.approx(float(solve_case(case).mean["CT"]), rel=1e-12)
+    assert float(prob.get_val("wake_length", units="m")[0]) > 3.0
+    prob.set_val("pitch", math.radians(-2.0))
+    with pytest.raises(om.AnalysisError, match="too light for its landgrebe wake"):
+        prob.run_model()
+    prob.set_val("pitch", math.radians(8.0))
+    prob.run_model()
+    assert float(prob["CT_mean"][0]) == pytest.approx(ct8, rel=1e-12)

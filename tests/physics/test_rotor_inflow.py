@@ -105,6 +105,34 @@ def test_wake_through_a_blade_is_flagged_and_refused_when_strict():
     assert not clear["flagged"] and clear["core_radii"] > 100
 
 
+def _light(theta_deg):
+    """A light 2-blade hover rotor (cosine 1 x 6 panels, N = 0) on its default Landgrebe
+    wake (theory 15.5a)."""
+    return rotor_case(radius=1.0, chord=0.1, blades=2, pitch=math.radians(theta_deg),
+                      omega=OMEGA, advance_ratio=0.0, nc=1, ns=6, harmonics=0,
+                      spacing="cosine")
+
+
+@pytest.mark.parametrize("theta", [-2.0, 0.5])
+def test_a_thrust_too_light_for_the_inflow_wake_is_refused(theta):
+    """Theory 15.5a: near zero thrust the inflow wake stays in the disk and the thrust root is
+    spurious (before: C_T = +3.7e-6 at -2 deg pitch, 4.2 x BEMT at 0.5 deg, returned with a
+    warning that advised the inflow model already on). Refused, naming wake.inflow, the
+    wake's length and the far rows that would lengthen it."""
+    match = r"inflow = .landgrebe.: .*too light.*far_rows >= \d+.*wake\.inflow"
+    with pytest.raises(FduvlmInputError, match=match):
+        f.solve(_light(theta))
+
+
+def test_a_rotor_thrust_above_the_light_limit_is_solved():
+    """Theory 15.5a: the same rotor at 4 deg is solved (truncation estimate 1.1%, below the
+    2% flag), and its thrust is the core's."""
+    res = f.solve(_light(4.0))
+    assert res.extra["wake"]["truncation_estimate"] < 0.02
+    assert res.mean["CT"] == pytest.approx(float(uvlm.solve_case(_light(4.0)).mean["CT"]),
+                                           rel=1e-12)
+
+
 def test_landgrebe_corner_is_rounded_over_one_wake_step():
     """Eq. 15.2a: the descent's corner at the first blade passage, max(s, 0) rounded over
     |s| < w, keeps its value and slope continuous and is the corner outside."""

@@ -96,6 +96,15 @@ def study(label, make, coef, n_exact, k=1):
     rf, f_first, f_run = timed_frequency(make(N_ok, rows_ok))
     rm, m_first, m_run = timed_marching(case_m, p_ok)
     f_rep, m_rep = alternating(f_run, m_run, REPEAT)
+    # the same calls with each case's leaves on the device once (jax.device_put), as a caller
+    # that repeats the solve keeps them: a call then moves no host scalars (61 leaves on the
+    # rotor, about 0.13 ms a call of the frequency solve, once a period in the march)
+    dev_f, dev_m = jax.device_put(make(N_ok, rows_ok)), jax.device_put(case_m)
+    solve = jax.jit(f.solve_case)
+    jax.block_until_ready(solve(dev_f).gamma)
+    march(dev_m, periods=p_ok, progress=False)
+    fd_rep, md_rep = alternating(lambda: solve(dev_f).gamma,
+                                 lambda: march(dev_m, periods=p_ok, progress=False), REPEAT)
     print(f"  converged |{coef}_{k}|: frequency {ref_f:.6f}, marching {ref_m:.6f} "
           f"(differ by {abs(ref_f / ref_m - 1):.2e}: dG/dt spectral vs 2nd-order FD)")
     print(f"  frequency N = {N_ok}, {rows_ok} wake rows: first call {f_first:.3f} s, "
@@ -106,6 +115,8 @@ def study(label, make, coef, n_exact, k=1):
           f"{m_first:.3f} s, repeated {m_rep * 1e3:.1f} ms")
     print(f"  ratio marching/frequency: first call {m_first / f_first:.2f}x, "
           f"repeated {m_rep / f_rep:.2f}x (target >= 10x)")
+    print(f"  the case on the device (jax.device_put once): frequency {fd_rep * 1e3:.1f} ms, "
+          f"marching {md_rep * 1e3:.1f} ms, ratio {md_rep / fd_rep:.2f}x")
 
 
 def steps_per_period(case):

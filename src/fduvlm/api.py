@@ -224,7 +224,8 @@ class Results:
             lines.append(f"  rotor wake: {wk['inflow']} (theory sec. 15), {wk['rows']} rows + "
                          f"{wk['far_rows']} far rows, built for CT = "
                          f"{wk['thrust_coefficient']:.6e} (|c - CT| = "
-                         f"{wk['thrust_residual']:.1e})")
+                         f"{wk['thrust_residual']:.1e}, feedback dCT/dc = "
+                         f"{wk.get('thrust_feedback', 0.0):.3g})")
         w = self.wall_time_s
         if w:
             lines.append(f"  wall time: total {w.get('total', 0):.3f} s, compile "
@@ -460,15 +461,25 @@ def wake_report(case, sol):
     c = float(sol.wake_thrust)
     ct = float(sol.mean["CT"])
     gap = abs(c - ct)
-    rep.update(thrust_coefficient=c, thrust_residual=gap, converged=thrust_consistent(c, ct))
-    no_thrust = inflow_refusal(case, ct)
+    fb = float(sol.wake_feedback)
+    rep.update(thrust_coefficient=c, thrust_residual=gap, converged=thrust_consistent(c, ct),
+               thrust_feedback=fb)
+    no_thrust = inflow_refusal(case, ct, feedback=fb)
     if no_thrust:
         raise FduvlmInputError("wake.inflow", case.wake_model, no_thrust)
+    sensitive = feedback_note(case, fb)
+    if sensitive:
+        warnings.warn(sensitive, RuntimeWarning, stacklevel=3)
     if not rep["converged"]:
-        warnings.warn(f"the {case.wake_model} wake's thrust iteration stopped at |c - CT| = "
-                      f"{gap:.3g} (CT = {ct:.6g}); the wake is not consistent with the loads",
-                      RuntimeWarning, stacklevel=3)
+        warnings.warn(_stopped_short_note(case, c, ct), RuntimeWarning, stacklevel=3)
     return rep
+
+
+def _stopped_short_note(case, c, ct):
+    """The warning of a thrust iteration (eq. 15.5) that stopped short of its root."""
+    return (f"the {case.wake_model} wake's thrust iteration stopped at |c - CT| = "
+            f"{abs(float(c) - float(ct)):.3g} (CT = {float(ct):.6g}); the wake is not "
+            "consistent with the loads")
 
 
 def thrust_consistent(c, ct) -> bool:
@@ -484,35 +495,81 @@ def inflow_model(case) -> bool:
             and case.wake_model != "freestream")
 
 
-def inflow_refusal(case, ct, length=None):
-    """Why a rotor on an inflow wake model (sec. 15) cannot be represented, or None (eq.
-    15.5a): no positive mean thrust ``ct``, or a thrust too light for the model to carry the
-    wake out of the disk -- the wake's ``length`` (m, eq. 6.2b) gives a truncation estimate
-    above :data:`WAKE_TRUNCATION`. The wake's length is the model's, set by the thrust, not
-    by the rows: near zero thrust the wake stays in the disk and the thrust root (15.5) is
-    spurious (measured: CT of the wrong sign at -2 deg pitch, 4.2 and 0.05 times BEMT at 0.5
-    and 1 deg). The one rule of :func:`fduvlm.solve` and the OpenMDAO solve stage."""
+FEEDBACK_WARN = 0.5  # |dC_T/dc| at the thrust root above this is warned about (eq. 15.5b)
+
+
+def feedback_note(case, feedback):
+    """The warning of a thrust root whose feedback ``dC_T/dc`` (eq. 15.5b) is below 1 in size
+    but above :data:`FEEDBACK_WARN`, or None."""
+    fb = float(feedback)
+    if not FEEDBACK_WARN < abs(fb) < 1.0:
+        return None
+    return (f"the {case.wake_model} wake's thrust root is sensitive: the solved thrust moves "
+            f"{fb:.3g} times as fast as the thrust the wake is built for (dC_T/dc, theory "
+            f"15.5b), so an error of the wake's descent moves CT {1.0 / (1.0 - fb):.3g} times "
+            "as much as a consistent wake would; check it with more radial panels")
+
+
+INFLOW_WAKE_END = 1.0  # an inflow wake whose end changes the loads this much is refused
+
+
+def inflow_refusal(case, ct, length=None, feedback=None):
+    """Why a rotor on an inflow wake model (sec. 15) cannot be represented, or None -- the
+    one rule of :func:`fduvlm.solve` and the OpenMDAO solve stage: no positive mean thrust
+    ``ct``; a thrust root that is not a contraction of the wake's feedback on its own thrust,
+    ``|feedback| = |dC_T/dc| >= 1`` (eq. 15.5b: measured 2.8 at 0.5 deg pitch, -9.6 at 1 deg,
+    -521 at -2 deg, 0.07-0.36 at the roots from 1.5 to 12 deg); or a wake whose ``length``
+    (m, eq. 6.2b) leaves a truncation estimate of :data:`INFLOW_WAKE_END` or more -- its end
+    changes the loads by as much as the loads themselves (eq. 15.5a). The wake's length is
+    the model's, set by the thrust: near zero thrust the wake stays in the disk and the root
+    of eq. 15.5 is spurious (C_T of the wrong sign at -2 deg, 4.2 and 0.05 x BEMT at 0.5 and
+    1 deg on the rotor of theory 15.5a)."""
     ct = float(ct)
     if ct <= 0:
         return (f"the rotor gives no thrust (mean CT = {ct:.3g}): an inflow wake model convects "
                 "the wake with the rotor's own thrust; set inflow = 'freestream' for this case")
-    if length is None:
+    if feedback is not None and abs(float(feedback)) >= 1.0:
+        return (f"the {case.wake_model} wake's thrust root (mean CT = {ct:.3g}) is spurious: "
+                f"the solved thrust moves {float(feedback):.3g} times as fast as the thrust "
+                "the wake is built for (dC_T/dc, theory 15.5b), so the root amplifies the "
+                "wake's feedback on its own thrust instead of damping it (found near zero "
+                "thrust, where the wake stays in the disk). Raise the thrust (pitch) or give "
+                "the rotor a climb speed")
+    if length is None or _truncation(case, float(length), 0.0, 0.0) < INFLOW_WAKE_END:
         return None
-    eps = _truncation(case, float(length), 0.0, 0.0)
-    if not eps > WAKE_TRUNCATION:
-        return None
-    size = f"about {eps:.1%}" if eps < 1.0 else "as much as the loads themselves"
-    far = int(case.far_rows or 0)
-    age = int(case.wake_rows) + far * int(case.far_step)
-    need = age * _length_for(case, WAKE_TRUNCATION_TARGET, 0.0, 0.0) / max(float(length), 1e-300)
-    more = max(far + 1, int(math.ceil((need - int(case.wake_rows)) / int(case.far_step))))
     return (f"the rotor's thrust (mean CT = {ct:.3g}) is too light for its {case.wake_model} "
             f"wake to leave the disk: the model convects the wake with the rotor's own thrust, "
             f"and its last row lies {float(length):.3g} m from its first, so that its end "
-            f"changes the loads by {size} (theory 6.2b, 15.5a); near zero thrust the wake stays "
-            "in the disk and the thrust root is not reliable. Raise the thrust (pitch), give "
-            "the rotor a climb speed, or lengthen the far wake (far_rows >= "
-            f"{more}, now {far}) and check that the answer no longer moves")
+            "changes the loads by as much as the loads themselves (theory 6.2b, 15.5a); near "
+            "zero thrust the wake stays in the disk and the thrust root is not reliable. Raise "
+            "the thrust (pitch) or give the rotor a climb speed"
+            + _far_rows_advice(case, length, ", or lengthen the far wake"))
+
+
+def inflow_stage_notes(case, ct, c, length, feedback):
+    """The warnings :func:`fduvlm.solve` gives a rotor on an inflow wake, for a stage that
+    has only these numbers (the OpenMDAO solve stage): a sensitive root (eq. 15.5b), a
+    flagged wake length (6.2b, with the far rows to add) and a thrust iteration that stopped
+    short (15.5)."""
+    notes = [feedback_note(case, feedback)]
+    eps = _truncation(case, float(length), 0.0, 0.0)
+    if eps > WAKE_TRUNCATION:
+        notes.append(wake_truncation_note(case, {"length_m": float(length),
+                                                 "truncation_estimate": eps}))
+    if not thrust_consistent(c, ct):
+        notes.append(_stopped_short_note(case, c, ct))
+    return [n for n in notes if n]
+
+
+def _far_rows_advice(case, length, lead):
+    """``lead`` and the far rows (``far_rows >= n, now m``) that bring a rotor inflow wake of
+    ``length`` (m) to a truncation estimate of :data:`WAKE_TRUNCATION_TARGET` (its length
+    grows with its age beyond the first blade passage, eq. 15.2)."""
+    far, step = int(case.far_rows or 0), int(case.far_step)
+    age = int(case.wake_rows) + far * step
+    need = age * _length_for(case, WAKE_TRUNCATION_TARGET, 0.0, 0.0) / max(float(length), 1e-300)
+    more = max(far + 1, int(math.ceil((need - int(case.wake_rows)) / step)))
+    return f"{lead} (far_rows >= {more}, now {far}) and check that the answer no longer moves"
 
 
 WAKE_TRUNCATION = 0.02  # an estimated truncation effect above this is flagged (theory 6.2b)
@@ -584,6 +641,9 @@ def wake_truncation_note(case, trunc):
     size = f"about {eps:.1%}" if eps < 1.0 else "as much as the loads themselves"
     fix = (f"set wake.rows >= {trunc['rows_suggested']} (now {case.wake_rows}) for about "
            f"{WAKE_TRUNCATION_TARGET:.1%}" if "rows_suggested" in trunc
+           else "the rotor's inflow wake is as long as its thrust carries it (theory 15.5a): "
+           "raise the thrust" + _far_rows_advice(case, L, ", or lengthen the far wake")
+           if inflow_model(case) and not trunc.get("ends_where_it_starts")
            else "a rotor in hover or slow climb needs its inflow model (wake.inflow = "
            "'auto'), which carries the wake out of the disk" if trunc.get("ends_where_it_starts")
            and case.rotor is not None
@@ -745,8 +805,9 @@ def post_checks(case, res, perf, incidence, reverse, strict=False):
         res.extra["wake"] = {"length_m": trunc["length_m"],
                              "truncation_estimate": trunc["truncation_estimate"]}
     if trunc["flagged"] and inflow_model(case):
-        raise FduvlmInputError("wake.inflow", case.wake_model,
-                               inflow_refusal(case, res.mean["CT"], trunc["length_m"]))
+        why = inflow_refusal(case, res.mean["CT"], trunc["length_m"])
+        if why:
+            raise FduvlmInputError("wake.inflow", case.wake_model, why)
     if trunc["flagged"]:
         note = wake_truncation_note(case, trunc)
         if strict:

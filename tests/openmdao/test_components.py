@@ -221,10 +221,11 @@ def test_cyclic_rotor_is_one_whole_solve_stage_equal_to_the_whole_rotor():
 
 
 def test_solve_stage_fails_the_point_of_a_thrust_too_light_for_its_inflow_wake():
-    """Theory 15.5a: the whole-solve stage of a hover rotor on its Landgrebe wake raises
+    """Theory 15.5a-b: the whole-solve stage of a hover rotor on its Landgrebe wake raises
     AnalysisError (a failed point for the driver) where fduvlm.solve refuses the case -- at
-    -2 deg pitch its thrust root was +3.7e-6, returned without a word before -- and solves
-    it again when the driver moves back to 8 deg, with the wake's length as an output."""
+    -2 deg pitch its spurious thrust root was +3.7e-6, returned without a word before -- and
+    solves it again when the driver moves back to 8 deg, with the wake's length and the
+    root's feedback as outputs."""
     import math
 
     from fduvlm.cases import rotor_case
@@ -235,8 +236,9 @@ def test_solve_stage_fails_the_point_of_a_thrust_too_light_for_its_inflow_wake()
     ct8 = float(prob["CT_mean"][0])
     assert ct8 == pytest.approx(float(solve_case(case).mean["CT"]), rel=1e-12)
     assert float(prob.get_val("wake_length", units="m")[0]) > 3.0
+    assert 0.0 < float(prob["wake_feedback"][0]) < 0.5  # a sound root (theory 15.5b)
     prob.set_val("pitch", math.radians(-2.0))
-    with pytest.raises(om.AnalysisError, match="too light for its landgrebe wake"):
+    with pytest.raises(om.AnalysisError, match="landgrebe wake's thrust root .* is spurious"):
         prob.run_model()
     prob.set_val("pitch", math.radians(8.0))
     prob.run_model()

@@ -3,6 +3,7 @@ wake length, against blade-element momentum theory, consistent with its own load
 implicit-function gradients; the rule that picks the model; no in-plane wake in silence."""
 
 import math
+import re
 
 import jax
 import jax.numpy as jnp
@@ -114,23 +115,48 @@ def _light(theta_deg):
 
 
 @pytest.mark.parametrize("theta", [-2.0, 0.5])
-def test_a_thrust_too_light_for_the_inflow_wake_is_refused(theta):
-    """Theory 15.5a: near zero thrust the inflow wake stays in the disk and the thrust root is
-    spurious (before: C_T = +3.7e-6 at -2 deg pitch, 4.2 x BEMT at 0.5 deg, returned with a
-    warning that advised the inflow model already on). Refused, naming wake.inflow, the
-    wake's length and the far rows that would lengthen it."""
-    match = r"inflow = .landgrebe.: .*too light.*far_rows >= \d+.*wake\.inflow"
-    with pytest.raises(FduvlmInputError, match=match):
+def test_a_spurious_thrust_root_near_zero_thrust_is_refused(theta):
+    """Theory 15.5a-b: near zero thrust the inflow wake stays in the disk and the thrust root
+    is spurious (before: C_T = +3.7e-6 at -2 deg pitch, 4.2 x BEMT at 0.5 deg, returned with
+    a warning that advised the inflow model already on). Its feedback dC_T/dc is -521 and
+    2.8: refused, naming wake.inflow."""
+    with pytest.raises(FduvlmInputError, match=r"inflow = .landgrebe.: .*spurious"):
         f.solve(_light(theta))
 
 
-def test_a_rotor_thrust_above_the_light_limit_is_solved():
-    """Theory 15.5a: the same rotor at 4 deg is solved (truncation estimate 1.1%, below the
-    2% flag), and its thrust is the core's."""
-    res = f.solve(_light(4.0))
-    assert res.extra["wake"]["truncation_estimate"] < 0.02
-    assert res.mean["CT"] == pytest.approx(float(uvlm.solve_case(_light(4.0)).mean["CT"]),
-                                           rel=1e-12)
+def test_an_inflow_wake_too_short_to_mean_anything_is_refused_and_a_short_one_warned():
+    """Theory 15.5a: a rotor inflow wake whose end changes the loads by as much as the loads
+    themselves (truncation estimate >= 1) is refused, naming the far rows that would lengthen
+    it; a flagged one (above 2%) is warned about with the same advice, and the OpenMDAO
+    stage's notes say the same."""
+    from fduvlm import api
+
+    case = _light(4.0)
+    why = api.inflow_refusal(case, 1e-4, length=0.15)
+    assert "too light" in why and re.search(r"far_rows >= \d+, now 120", why)
+    assert api.inflow_refusal(case, 1e-4, length=1.2) is None  # 3%: warned, not refused
+    notes = api.inflow_stage_notes(case, 1e-4, 1e-4, 1.2, 0.2)
+    assert len(notes) == 1 and "lengthen the far wake (far_rows >=" in notes[0]
+    assert api.inflow_stage_notes(case, 1e-4, 1e-4, 3.0, 0.2) == []
+
+
+def test_the_thrust_feedback_is_the_derivative_and_a_spurious_root_is_refused():
+    """Theory 15.5b: the thrust root's feedback dC_T/dc, from the secant's last slope, equals
+    the derivative of the solve's C_T in the wake's thrust (a JVP, 1e-4) and is small at a
+    sound root (0.20 at 8 deg); the 0.5 deg rotor with four times the far wake, long enough
+    for the length rule (truncation estimate 0.7%), has a root at 4.2 x BEMT whose feedback
+    is 2.9: refused as spurious."""
+    case = _light(8.0)
+    sol = jax.jit(uvlm.solve_case)(case)
+    c = sol.wake_thrust
+    _, exact = jax.jvp(lambda x: uvlm.solve_at(case, None, x).mean["CT"], (c,),
+                       (jnp.ones_like(c),))
+    assert float(sol.wake_feedback) == pytest.approx(float(exact), rel=1e-4)
+    assert 0.0 < float(sol.wake_feedback) < 0.5
+    light = _light(0.5)
+    light = light.replace(far_rows=4 * light.far_rows)
+    with pytest.raises(FduvlmInputError, match=r"spurious.*2\.9\d* times as fast"):
+        f.solve(light)
 
 
 def test_landgrebe_corner_is_rounded_over_one_wake_step():

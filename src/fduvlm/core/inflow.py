@@ -25,6 +25,7 @@ theorem (``lax.custom_root``), so that the wake is consistent with the loads it 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import jax
@@ -317,7 +318,8 @@ def _secant(g, c0, aux0, tol=TOL, maxiter=MAXITER):
     holds one copy of the solve, not three (the start and the fixed-point step were evaluated
     before the loop: a rotor's program was 2.6x larger, its tracing and compilation as much
     slower): trip 0 evaluates c0, trip 1 the fixed-point step c1 = clip(c0 - g0) = CT(c0),
-    every later trip a secant step from the last two."""
+    every later trip a secant step from the last two. Returns ``(c, aux, slope)``: ``slope``
+    the last secant's ``dg/dc`` (1 where the last two iterates coincide)."""
     def cond(s):
         c_a, f_a, c_b, f_b, k, _ = s
         return (k < 2) | ((k < maxiter + 2)
@@ -336,7 +338,11 @@ def _secant(g, c0, aux0, tol=TOL, maxiter=MAXITER):
 
     zero = jnp.zeros_like(c0)
     out = jax.lax.while_loop(cond, body, (zero, zero, c0, zero, jnp.asarray(0), aux0))
-    return out[2], out[5]
+    c_a, f_a, c_b, f_b = out[:4]
+    dc = c_b - c_a
+    safe = jnp.abs(dc) > 1e-300
+    slope = jnp.where(safe, (f_b - f_a) / jnp.where(safe, dc, 1.0), 1.0)
+    return c_b, out[5], slope
 
 
 def _start(case):
@@ -383,7 +389,9 @@ def inflow_solution(case):
         sol = _ct(case, c)
         return c - sol.mean["CT"], sol
 
-    return _secant(g, c0, aux0)[1]
+    _, sol, slope = _secant(g, c0, aux0)
+    # the thrust feedback dC_T/dc = 1 - dg/dc at the root (eq. 15.5b), the secant's estimate
+    return dataclasses.replace(sol, wake_feedback=jax.lax.stop_gradient(1.0 - slope))
 
 
 @inflow_solution.defjvp
@@ -399,4 +407,8 @@ def _inflow_solution_jvp(primals, tangents):
     t_p = lin(dcase, jnp.zeros_like(c))
     t_c = lin(jax.tree_util.tree_map(jnp.zeros_like, dcase), jnp.ones_like(c))
     dc = t_p.mean["CT"] / (1.0 - t_c.mean["CT"])
-    return sol, jax.tree_util.tree_map(lambda a, b: a + dc * b, t_p, t_c)
+    dsol = jax.tree_util.tree_map(lambda a, b: a + dc * b, t_p, t_c)
+    # the thrust feedback (eq. 15.5b), here exact: t_c's C_T; a diagnostic without tangent
+    fb = jax.lax.stop_gradient(t_c.mean["CT"])
+    return (dataclasses.replace(sol, wake_feedback=fb),
+            dataclasses.replace(dsol, wake_feedback=jnp.zeros_like(fb)))

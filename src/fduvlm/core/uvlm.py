@@ -34,7 +34,10 @@ class Solution:
     ring nodes; wake_nodes[M, Nw, 3]; wake_thrust: the thrust coefficient a rotor's inflow
     wake was built for (eq. 15.5; equal to mean CT at the root, 0 for the freestream wake);
     incidence: the largest kinematic incidence of a collocation point (rad, eq. 7.1a);
-    reverse_flow[M]: the fraction of the lattice's area in reverse onset flow (eq. 7.1b).
+    reverse_flow[M]: the fraction of the lattice's area in reverse onset flow (eq. 7.1b);
+    wake_feedback: ``dC_T/dc`` at the thrust root, the inflow wake's feedback on its own
+    thrust (eq. 15.5b; ``|.| >= 1``: not a contraction, a spurious root; 0 for the
+    freestream wake; no derivative).
     """
 
     time: jnp.ndarray
@@ -51,6 +54,7 @@ class Solution:
     wake_thrust: jnp.ndarray = 0.0
     incidence: jnp.ndarray = 0.0
     reverse_flow: jnp.ndarray = 0.0
+    wake_feedback: jnp.ndarray = 0.0
 
 
 def assemble(case, wake=None, thrust=None):
@@ -138,7 +142,8 @@ def solve_at(case, wake=None, thrust=None) -> Solution:
     return Solution(s["times"], G, harmonic.to_fourier(G, N), Gw, force, moment, coef, four,
                     mean, s["geo"]["nodes"], s["wake"],
                     jnp.asarray(0.0) if thrust is None else thrust,
-                    *onset_diagnostics(case, top, s["geo"], s["geo_dot"], s["b"]))
+                    *onset_diagnostics(case, top, s["geo"], s["geo_dot"], s["b"]),
+                    jnp.asarray(0.0))
 
 
 def diagnostics_at(case, times):

@@ -4,6 +4,7 @@ produces, a root found inside the core's solve)."""
 
 from __future__ import annotations
 
+import jax.numpy as jnp
 import openmdao.api as om
 
 from ..core.topology import case_topology
@@ -19,14 +20,17 @@ class SolveComp(ExplicitStage):
     Inputs: the design parameters. Outputs as :class:`LoadsComp`'s: ``force`` [M, 3] N,
     ``moment`` [M, 3] N*m, each coefficient at the instances and ``<name>_mean`` [1]; and
     ``wake_thrust`` [1], the thrust coefficient the rotor's inflow wake was built for (eq.
-    15.5; 0 for the freestream wake) and ``wake_length`` [1] m, the distance from its first
-    node row to its last (eq. 6.2b). Derivatives are the core's: the implicit function
+    15.5; 0 for the freestream wake), ``wake_length`` [1] m, the distance from its first
+    node row to its last (eq. 6.2b), and ``wake_feedback`` [1], ``dC_T/dc`` at the thrust
+    root (eq. 15.5b; no derivative). Derivatives are the core's: the implicit function
     theorem through the circulation solve (7.7) and the wake's thrust root (15.5).
 
-    A rotor on an inflow wake that the model cannot represent -- no positive thrust, or a
-    thrust too light to carry the wake out of the disk (eq. 15.5a, the rule of
-    :func:`fduvlm.solve`) -- raises :class:`openmdao.api.AnalysisError` from ``compute``, so
-    that a driver sees a failed point instead of a spurious thrust root and its derivative.
+    A rotor on an inflow wake that the model cannot represent -- no positive thrust, a
+    spurious thrust root (``|dC_T/dc| >= 1``, eq. 15.5b) or a wake too short to mean
+    anything (eq. 15.5a): the rules of :func:`fduvlm.solve` -- raises
+    :class:`openmdao.api.AnalysisError` from ``compute``, so that a driver sees a failed point
+    instead of a spurious root and its derivative; ``fduvlm.solve``'s warnings (a sensitive
+    root, a short wake, a root that stopped short) are warned here too.
     """
 
     def setup(self):
@@ -35,6 +39,7 @@ class SolveComp(ExplicitStage):
         add_load_outputs(self, self.case.n_instances)
         self.add_output("wake_thrust", shape=(1,))
         self.add_output("wake_length", shape=(1,), units="m")
+        self.add_output("wake_feedback", shape=(1,))
 
     def primal(self, *params):
         """The solve (theory sec. 7-8, 15) and its coefficients."""
@@ -42,23 +47,22 @@ class SolveComp(ExplicitStage):
         sol = solve_case(case)
         return (*load_values(case, sol.force, sol.moment, sol.coefficients),
                 sol.wake_thrust.reshape(1),
-                wake_length(case_topology(case), sol.wake_nodes).reshape(1))
+                wake_length(case_topology(case), sol.wake_nodes).reshape(1),
+                jnp.reshape(sol.wake_feedback, (1,)))
 
     def compute(self, inputs, outputs, discrete_inputs=None, discrete_outputs=None):
         """The solve's outputs; an inflow wake the model cannot represent raises
         :class:`openmdao.api.AnalysisError` (eq. 15.5a)."""
         super().compute(inputs, outputs, discrete_inputs, discrete_outputs)
-        from ..api import inflow_model, inflow_refusal, thrust_consistent
+        import warnings
+
+        from ..api import inflow_model, inflow_refusal, inflow_stage_notes
 
         if inflow_model(self.case):
             ct, c = outputs["CT_mean"][0], outputs["wake_thrust"][0]
-            why = inflow_refusal(self.case, ct, outputs["wake_length"][0])
+            L, fb = outputs["wake_length"][0], outputs["wake_feedback"][0]
+            why = inflow_refusal(self.case, ct, L, fb)
             if why:
                 raise om.AnalysisError(f"{self.pathname}: {why}")
-            if not thrust_consistent(c, ct):
-                import warnings
-
-                warnings.warn(f"{self.pathname}: the {self.case.wake_model} wake's thrust "
-                              f"iteration stopped at |c - CT| = {abs(c - ct):.3g} (CT = "
-                              f"{ct:.6g}); the wake is not consistent with the loads",
-                              RuntimeWarning, stacklevel=2)
+            for note in inflow_stage_notes(self.case, ct, c, L, fb):
+                warnings.warn(f"{self.pathname}: {note}", RuntimeWarning, stacklevel=2)

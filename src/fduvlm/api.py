@@ -13,10 +13,12 @@ import numpy as np
 from ._compile import compiled
 from .core import harmonic
 from .core.geometry import MeshGeometry
+from .core.inflow import has_thrust_root
 from .core.lattice import check_chord_order, check_overlap, check_panels, dot3, first_bad_panels
 from .core.loads import ROTOR_COEFFICIENTS, WING_COEFFICIENTS
 from .core.topology import case_topology
 from .core.uvlm import solve_case
+from .core.wake_geometry import wake_grids, wake_length
 from .errors import FduvlmInputError, finite_or_raise
 
 _SOLVE = jax.jit(solve_case)
@@ -369,13 +371,11 @@ def build_results(case, top, *, name, method, time, coefficients, fourier, force
     M = len(time)
     gamma, gw = np.asarray(gamma), np.asarray(gamma_wake)
     bound_all, wake_all = np.asarray(bound_nodes), np.asarray(wake_nodes)
-    nw = top.nw
-    bn, wn, sg, swg = [], [], [], []
+    bn, sg, swg = [], [], []
     te_off = 0
-    for (nc, ns), rs, nsl, wsl in zip(top.shapes, top.ring_slices, top.node_slices,
-                                      top.wake_node_slices, strict=True):
+    wn = wake_grids(top, wake_all)
+    for (nc, ns), rs, nsl in zip(top.shapes, top.ring_slices, top.node_slices, strict=True):
         bn.append(bound_all[:, nsl].reshape(M, nc + 1, ns + 1, 3))
-        wn.append(wake_all[:, wsl].reshape(M, nw + 1, ns + 1, 3))
         sg.append(gamma[:, rs].reshape(M, nc, ns))
         swg.append(gw[:, :, te_off:te_off + ns])
         te_off += ns
@@ -386,7 +386,7 @@ def build_results(case, top, *, name, method, time, coefficients, fourier, force
         fourier=fourier, mean={k: float(v[0]) for k, v in fourier.items()},
         force=np.asarray(force), moment=np.asarray(moment), gamma=gamma,
         gamma_te=gamma[:, top.te], gamma_wake=gw, bound_nodes=bn, wake_nodes=wn,
-        surface_gamma=sg, surface_wake_gamma=swg, shapes=top.shapes, wake_rows=nw,
+        surface_gamma=sg, surface_wake_gamma=swg, shapes=top.shapes, wake_rows=top.nw,
         dt=float(case.dt), wall_time_s=wall or {},
         extra={**_symmetry_note(case), **(extra or {})})
 
@@ -486,13 +486,6 @@ def thrust_consistent(c, ct) -> bool:
     """True if the thrust coefficient ``c`` an inflow wake was built for equals the solved
     mean ``ct`` to 1e-9 of ``max(|ct|, 1e-6)`` (the root of eq. 15.5)."""
     return bool(abs(float(c) - float(ct)) <= 1e-9 * max(abs(float(ct)), 1e-6))
-
-
-def inflow_model(case) -> bool:
-    """True for a rotor whose prescribed wake is one of the inflow models of theory sec. 15
-    (the wake convected by the rotor's own thrust)."""
-    return (case.rotor is not None and case.wake_shape is None
-            and case.wake_model != "freestream")
 
 
 FEEDBACK_WARN = 0.5  # |dC_T/dc| at the thrust root above this is warned about (eq. 15.5b)
@@ -609,11 +602,7 @@ def wake_truncation(case, res):
     :data:`WAKE_TRUNCATION_TARGET`) where the wake has no far rows."""
     from .core.defaults import lattice_measures
 
-    L = math.inf
-    for W in res.wake_nodes:
-        W = np.asarray(W, float)
-        d = W[:, -1].mean(axis=1) - W[:, 0].mean(axis=1)  # [M, 3]
-        L = min(L, float(np.sqrt(dot3(d, d)).min()))
+    L = float(wake_length([np.asarray(W, float) for W in res.wake_nodes], np))
     grids = [np.asarray(R[0], float) for R in res.bound_nodes]
     chord = lattice_measures(grids)[0]
     X = np.concatenate([g.reshape(-1, 3) for g in grids])
@@ -643,7 +632,7 @@ def wake_truncation_note(case, trunc):
            f"{WAKE_TRUNCATION_TARGET:.1%}" if "rows_suggested" in trunc
            else "the rotor's inflow wake is as long as its thrust carries it (theory 15.5a): "
            "raise the thrust" + _far_rows_advice(case, L, ", or lengthen the far wake")
-           if inflow_model(case) and not trunc.get("ends_where_it_starts")
+           if has_thrust_root(case) and not trunc.get("ends_where_it_starts")
            else "a rotor in hover or slow climb needs its inflow model (wake.inflow = "
            "'auto'), which carries the wake out of the disk" if trunc.get("ends_where_it_starts")
            and case.rotor is not None
@@ -804,7 +793,7 @@ def post_checks(case, res, perf, incidence, reverse, strict=False):
     else:
         res.extra["wake"] = {"length_m": trunc["length_m"],
                              "truncation_estimate": trunc["truncation_estimate"]}
-    if trunc["flagged"] and inflow_model(case):
+    if trunc["flagged"] and has_thrust_root(case):
         why = inflow_refusal(case, res.mean["CT"], trunc["length_m"])
         if why:
             raise FduvlmInputError("wake.inflow", case.wake_model, why)

@@ -57,16 +57,22 @@ def shed_weights(case, times):
     return W * jnp.where(near, 1.0, fade)[None, :, None]
 
 
-def wake_length(top, nodes):
-    """The wake's length of eq. 6.2b (m, traced): the distance between the centroids of the
-    first (trailing-edge) and the last node row of each surface's wake ``nodes[M, Nw, 3]``
-    (the layout of ``top``), least over the surfaces and the instances. The measure of
-    ``fduvlm.api.wake_truncation`` (numpy, on the results), here inside a compiled solve (the
-    OpenMDAO solve stage's check of an inflow wake, eq. 15.5a)."""
+def wake_grids(top, nodes):
+    """The wake nodes ``nodes[M, Nw, 3]`` (the layout of ``top``) per surface, each
+    ``[M, nw + 1, ns + 1, 3]`` (numpy or JAX arrays alike)."""
     M = nodes.shape[0]
+    return [nodes[:, wsl].reshape(M, top.nw + 1, ns + 1, 3)
+            for (_, ns), wsl in zip(top.shapes, top.wake_node_slices, strict=True)]
+
+
+def wake_length(grids, xp=jnp):
+    """The wake's length of eq. 6.2b (m): the distance between the centroids of the first
+    (trailing-edge) and the last node row of each surface's wake ``grids`` (per surface
+    ``[M, rows, nodes, 3]``, :func:`wake_grids`), least over the surfaces and the instances.
+    ``xp=numpy`` for the results' check (``fduvlm.api.wake_truncation``); traced inside a
+    compiled solve (the OpenMDAO solve stage's check of an inflow wake, eq. 15.5a)."""
     least = []
-    for (_, ns), wsl in zip(top.shapes, top.wake_node_slices, strict=True):
-        W = nodes[:, wsl].reshape(M, top.nw + 1, ns + 1, 3)
-        d = W[:, -1].mean(axis=1) - W[:, 0].mean(axis=1)
-        least.append(jnp.min(jnp.sqrt(jnp.sum(d * d, axis=-1))))
-    return jnp.min(jnp.stack(least))
+    for W in grids:
+        d = W[:, -1].mean(axis=1) - W[:, 0].mean(axis=1)  # [M, 3]
+        least.append(xp.min(xp.sqrt(xp.sum(d * d, axis=-1))))
+    return xp.min(xp.stack(least))

@@ -4,12 +4,14 @@ produces, a root found inside the core's solve)."""
 
 from __future__ import annotations
 
-import jax.numpy as jnp
+import warnings
+
 import openmdao.api as om
 
+from ..core.inflow import has_thrust_root
 from ..core.topology import case_topology
 from ..core.uvlm import solve_case
-from ..core.wake_geometry import wake_length
+from ..core.wake_geometry import wake_grids, wake_length
 from ._base import ExplicitStage
 from .loads import add_load_outputs, load_values
 
@@ -47,18 +49,16 @@ class SolveComp(ExplicitStage):
         sol = solve_case(case)
         return (*load_values(case, sol.force, sol.moment, sol.coefficients),
                 sol.wake_thrust.reshape(1),
-                wake_length(case_topology(case), sol.wake_nodes).reshape(1),
-                jnp.reshape(sol.wake_feedback, (1,)))
+                wake_length(wake_grids(case_topology(case), sol.wake_nodes)).reshape(1),
+                sol.wake_feedback.reshape(1))
 
     def compute(self, inputs, outputs, discrete_inputs=None, discrete_outputs=None):
         """The solve's outputs; an inflow wake the model cannot represent raises
         :class:`openmdao.api.AnalysisError` (eq. 15.5a)."""
         super().compute(inputs, outputs, discrete_inputs, discrete_outputs)
-        import warnings
+        from ..api import inflow_refusal, inflow_stage_notes
 
-        from ..api import inflow_model, inflow_refusal, inflow_stage_notes
-
-        if inflow_model(self.case):
+        if has_thrust_root(self.case):
             ct, c = outputs["CT_mean"][0], outputs["wake_thrust"][0]
             L, fb = outputs["wake_length"][0], outputs["wake_feedback"][0]
             why = inflow_refusal(self.case, ct, L, fb)

@@ -111,6 +111,51 @@ def test_solve_case_validates_at_its_concrete_entry():
     assert float(cl) == float(f.solve_case(case).mean["CL"])
 
 
+def test_a_concrete_solve_case_runs_one_compiled_program():
+    """Theory 7.8: a direct call compiles the case structure's program once (op by op, JAX
+    compiled each of the solve's ~500 operations on its own: 31 s on a small rotor's first
+    call), a second call of the same structure compiles nothing, and the answer is
+    ``jax.jit(solve_case)``'s bit for bit; a traced call stays the traced body."""
+    import jax.monitoring
+
+    import fduvlm as f
+    from fduvlm.cases import rotor_case
+
+    case = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.15, omega=20.0,
+                      advance_ratio=0.2, flow="edgewise", nc=1, ns=3, harmonics=1, rows=9,
+                      inflow="freestream")
+    compiles = []
+
+    def count(name, dur, **kw):
+        if name == "/jax/core/compile/backend_compile_duration":
+            compiles.append(dur)
+
+    jax.monitoring.register_event_duration_secs_listener(count)
+    try:
+        first = f.solve_case(case)
+        n_first = len(compiles)
+        again = f.solve_case(case.replace(surfaces=case.surfaces))  # same structure
+        n_again = len(compiles) - n_first
+    finally:
+        jax.monitoring.unregister_event_duration_listener(count)
+    jitted = jax.jit(f.solve_case)(case)
+    assert 1 <= n_first <= 3, n_first  # the solve (and at most a validation program or two)
+    assert n_again == 0, n_again
+    for a, b, c in zip(jax.tree_util.tree_leaves(first), jax.tree_util.tree_leaves(again),
+                       jax.tree_util.tree_leaves(jitted), strict=True):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a, c)
+    # a traced call differentiates the traced body (jitted: op by op, a gradient compiles
+    # every operation of the solve and its transpose on its own)
+    g = jax.jit(jax.grad(lambda p: f.solve_case(case.replace(flow=f.Flow(
+        (p, 0.0, -1.0), case.flow.density))).mean["CT"]))(4.0)
+    h = 1e-4
+    ct = [float(f.solve_case(case.replace(flow=f.Flow((4.0 + s * h, 0.0, -1.0),
+                                                        case.flow.density))).mean["CT"])
+          for s in (1, -1)]
+    assert abs(float(g) - (ct[0] - ct[1]) / (2 * h)) < 1e-6 * abs(float(g)) + 1e-12
+
+
 def test_no_batched_lapack_call_in_a_rotor_gradient():
     """Theory 7.5c: the per-instance LU factorisations and triangular solves are one LAPACK
     call an instance. Batched (vmap), jaxlib hands the batch to XLA's intra-op thread pool and

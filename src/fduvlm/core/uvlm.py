@@ -104,16 +104,32 @@ def solve_case(case, wake=None) -> Solution:
 
     Called with a concrete case (not under ``jax.jit``/``jax.grad``), it validates the case
     first (:meth:`Case.validate`, numpy, about a millisecond) and raises
-    :class:`~fduvlm.FduvlmInputError` naming a bad input; under a trace the values are
-    tracers and were checked where the case was built. :func:`fduvlm.solve` checks more
-    (the lattice at every instance, the wake's proximity)."""
-    if entry_is_concrete(case):
-        case.validate()
+    :class:`~fduvlm.FduvlmInputError` naming a bad input, then runs the compiled program of
+    the case's structure (``jax.jit``: traced and compiled on the first call of a structure,
+    loaded from the persistent compilation cache where an earlier process compiled it).
+    Before, a concrete call ran op by op: JAX compiled each of the solve's ~500 operations
+    on its own, 31 s on the first call of a small rotor against 4 s compiled (theory 7.8).
+    Under a trace the values are tracers and were checked where the case was built.
+    :func:`fduvlm.solve` checks more (the lattice at every instance, the wake's
+    proximity)."""
     if wake is not None:  # a given wake need not be the first blade's repeated (eq. 3.10)
         cyclic.refuse(case, "a wake given to solve_case")
+    if entry_is_concrete(case) and not _is_traced(wake):
+        case.validate()
+        return _compiled_solve(case, wake)
+    return _solve(case, wake)
+
+
+def _solve(case, wake=None) -> Solution:
+    """:func:`solve_case` without its concrete entry: the thrust root of an inflow wake
+    (eq. 15.5) or the solve on the case's (or the given) wake."""
     if wake is None and has_thrust_root(case):
         return inflow_solution(case)
     return solve_at(case, wake, None)
+
+
+# the program of a concrete call of solve_case, one a case structure (jit's own cache)
+_compiled_solve = jax.jit(_solve)
 
 
 def solve_at(case, wake=None, thrust=None) -> Solution:

@@ -206,6 +206,15 @@ def test_periodic_free_wake_half_equals_whole():
 # --- a rotor's cyclic symmetry in axial flight (theory eq. 3.10) ----------------------------
 
 
+def _shapes(case):
+    """The shapes of the assembled ``A`` and ``C`` (``jax.eval_shape``: traced, not run;
+    run eagerly the assembly compiled each of its ~900 operations on its own, 20 s)."""
+    from fduvlm.core.uvlm import assemble
+
+    return jax.eval_shape(lambda: {k: assemble(case, thrust=jnp.asarray(4e-3))[k]
+                                   for k in ("A", "C")})
+
+
 def _rotor_same(full, sym, rtol=1e-12, torque_by_thrust=False):
     """Circulation, rotor coefficients, force and moment of the cyclic solve against the
     whole rotor's (the in-plane components vanish by symmetry: their round-off is measured
@@ -234,7 +243,6 @@ def test_rotor_blade_symmetry_equals_the_whole_rotor():
     blade's unknowns with the others as its images give the whole rotor's circulation,
     coefficients, force and moment (1e-12, 1e-10), from 1/N_b of the collocation points."""
     from fduvlm.core import cyclic
-    from fduvlm.core.uvlm import assemble
 
     hover = rotor_case(radius=1.0, chord=0.1, blades=3, pitch=math.radians(8.0), omega=20.0,
                        advance_ratio=0.0, nc=1, ns=4, harmonics=0, spacing="cosine")
@@ -254,7 +262,7 @@ def test_rotor_blade_symmetry_equals_the_whole_rotor():
         np.testing.assert_allclose(half.gamma, full.gamma, rtol=0, atol=1e-12 * g)
         _rotor_same(full, half, 1e-10)
         nb, P = len(case.surfaces), 4 * len(case.surfaces)
-        s = assemble(cyclic.view(sym), thrust=jnp.asarray(4e-3))
+        s = _shapes(cyclic.view(sym))
         assert s["A"].shape[-2:] == (P // nb, P // nb) and s["C"].shape[1] == P // nb
         assert s["C"].shape[-1] == 4  # the first blade's trailing-edge strips
 
@@ -268,7 +276,6 @@ def test_edgewise_rotor_blade_symmetry_equals_the_whole_rotor():
     (1e-10; the torque's round-off, as in axial flight) from the first blade's unknowns and
     loads, with every ring of the first blade coupled across the instances."""
     from fduvlm.core import cyclic
-    from fduvlm.core.uvlm import assemble
 
     base = dict(radius=1.0, chord=0.1, pitch=0.2, omega=20.0, advance_ratio=0.2,
                 flow="edgewise", nc=1)
@@ -288,7 +295,7 @@ def test_edgewise_rotor_blade_symmetry_equals_the_whole_rotor():
         _rotor_same(full, half, 1e-10, torque_by_thrust=True)
         np.testing.assert_allclose(half.gamma, full.gamma, rtol=0, atol=1e-12 * g)
         M = case.n_instances
-        s = assemble(cyclic.view(sym), thrust=jnp.asarray(4e-3))
+        s = _shapes(cyclic.view(sym))
         p0 = case.surfaces[0].ns
         assert s["C"].shape == (M, p0, M, p0)  # every ring of the first blade coupled
 

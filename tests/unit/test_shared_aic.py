@@ -60,6 +60,12 @@ def _per_instance(monkeypatch):
     monkeypatch.setattr(uvlm, "shares_bound_factor", lambda case: False)
 
 
+def _bound_aic_count(case):
+    """How many bound AICs the assembly builds (its ``A``'s first axis), traced, not run
+    (``jax.eval_shape``; eagerly, every operation of the assembly compiled on its own)."""
+    return jax.eval_shape(lambda: assemble(case, thrust=0.005)["A"]).shape[0]
+
+
 CASES = {
     "plunge": lambda: plunging_wing_case(nc=2, ns=6, harmonics=2, rows=24),
     "pitch": lambda: pitching_wing_case(nc=2, ns=6, harmonics=2, rows=24, pivot=0.4,
@@ -75,7 +81,7 @@ CASES = {
 def test_one_aic_equals_the_per_instance_solve(name, monkeypatch):
     case = CASES[name]()
     assert inf.shares_bound_aic(case)
-    assert assemble(case, thrust=0.005)["A"].shape[0] == 1
+    assert _bound_aic_count(case) == 1
 
     def out(c):
         s = f.solve_case(c)
@@ -102,7 +108,7 @@ def test_one_aic_equals_the_per_instance_solve(name, monkeypatch):
     shared = jax.jit(lambda c: out(c))(case)  # the case as the argument: traced leaves
     g_shared = grad_of(case)
     _per_instance(monkeypatch)
-    assert assemble(case, thrust=0.005)["A"].shape[0] == case.harmonics * 2 + 1
+    assert _bound_aic_count(case) == case.harmonics * 2 + 1
     each = jax.jit(lambda c: out(c))(case)
     g_each = grad_of(case)
     scale = float(jnp.max(jnp.abs(each[0])))

@@ -156,6 +156,64 @@ def test_a_concrete_solve_case_runs_one_compiled_program():
     assert abs(float(g) - (ct[0] - ct[1]) / (2 * h)) < 1e-6 * abs(float(g)) + 1e-12
 
 
+@pytest.mark.slow
+def test_an_unjitted_gradient_of_solve_case_runs_compiled_programs(monkeypatch):
+    """Theory 7.8a: ``jax.grad``, ``jax.jacfwd`` and ``jax.vmap`` of ``solve_case`` called
+    without ``jax.jit`` (tracers over concrete values) run the case structure's compiled
+    program (a handful of compilations; op by op, hundreds: about 110 s for the README's
+    gradient) with the answers of the jitted transformations, and the structure's tests see
+    one tracer where the caller gave one to several surfaces (a ``surfaces[*]`` parameter:
+    one bound AIC, eq. 7.5a)."""
+    from dataclasses import replace
+
+    import jax.monitoring
+
+    import fduvlm as f
+    from fduvlm import parameters as P
+    from fduvlm.cases import plunging_wing_case
+    from fduvlm.core import influence as inf
+    from fduvlm.core import uvlm
+
+    case = plunging_wing_case(nc=1, ns=3, harmonics=1, rows=5)
+    s = case.surfaces[0]
+    biplane = case.replace(surfaces=(replace(s, name="lower"), replace(
+        s, name="upper", geometry=replace(s.geometry, origin=(0.3, 0.0, 1.0)))))
+    every = P.Parameter("amp", "surfaces[*].motion.amplitude", "m")
+    seen, solve = [], uvlm._solve
+    monkeypatch.setattr(uvlm, "_solve", lambda c, w=None: seen.append(
+        inf.shares_bound_aic(c)) or solve(c, w))
+    uvlm._compiled_leaves.clear_cache()
+
+    def cl(x):
+        return f.solve_case(P.apply(biplane, [every], [x])).mean["CL"]
+
+    compiles = []
+
+    def count(name, dur, **kw):
+        if name == "/jax/core/compile/backend_compile_duration":
+            compiles.append(dur)
+
+    jax.monitoring.register_event_duration_secs_listener(count)
+    try:
+        g = jax.grad(cl)(0.2)
+        n_grad = len(compiles)
+        again = jax.grad(cl)(0.3)
+        n_again = len(compiles) - n_grad
+    finally:
+        jax.monitoring.unregister_event_duration_listener(count)
+    assert seen == [True]  # one trace, the shared amplitude one tracer: one bound AIC
+    assert n_grad <= 20 and n_again == 0, (n_grad, n_again)
+    g_jit = jax.jit(jax.grad(cl))
+    np.testing.assert_allclose(float(g), float(g_jit(0.2)), rtol=1e-12)
+    np.testing.assert_allclose(float(again), float(g_jit(0.3)), rtol=1e-12)
+    np.testing.assert_allclose(float(jax.jacfwd(cl)(0.2)), float(g), rtol=1e-10)
+    v = jax.vmap(cl)(jnp.asarray([0.2, 0.3]))
+    np.testing.assert_allclose(v, [float(cl(0.2)), float(cl(0.3))], rtol=1e-13, atol=1e-15)
+    h = 1e-5
+    assert abs(float(g) - (float(cl(0.2 + h)) - float(cl(0.2 - h))) / (2 * h)) < 1e-6 * abs(
+        float(g))
+
+
 def test_no_batched_lapack_call_in_a_rotor_gradient():
     """Theory 7.5c: the per-instance LU factorisations and triangular solves are one LAPACK
     call an instance. Batched (vmap), jaxlib hands the batch to XLA's intra-op thread pool and

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..errors import _is_traced
 from . import cyclic, harmonic
@@ -109,15 +110,68 @@ def solve_case(case, wake=None) -> Solution:
     loaded from the persistent compilation cache where an earlier process compiled it).
     Before, a concrete call ran op by op: JAX compiled each of the solve's ~500 operations
     on its own, 31 s on the first call of a small rotor against 4 s compiled (theory 7.8).
-    Under a trace the values are tracers and were checked where the case was built.
-    :func:`fduvlm.solve` checks more (the lattice at every instance, the wake's
-    proximity)."""
+    Under ``jax.grad``, ``jax.jvp`` or ``jax.vmap`` called without ``jax.jit`` (tracers over
+    concrete values) it runs compiled programs too (eq. 7.8a); under ``jax.jit`` it is part
+    of the caller's program. Under a trace the values are tracers and were checked where the
+    case was built. :func:`fduvlm.solve` checks more (the lattice at every instance, the
+    wake's proximity)."""
     if wake is not None:  # a given wake need not be the first blade's repeated (eq. 3.10)
         cyclic.refuse(case, "a wake given to solve_case")
     if entry_is_concrete(case) and not _is_traced(wake):
         case.validate()
         return _compiled_solve(case, wake)
+    if _unstaged(case, wake):  # jax.grad, jax.jvp, jax.vmap without jax.jit (eq. 7.8a)
+        leaves, tree = jax.tree_util.tree_flatten(case)
+        first, index, uniq = {}, [], []
+        for x in leaves:  # one argument per distinct leaf (eq. 7.8a)
+            k = _leaf_key(x)
+            if k is None or k not in first:
+                if k is not None:
+                    first[k] = len(uniq)
+                index.append(len(uniq))
+                uniq.append(x)
+            else:
+                index.append(first[k])
+        return _compiled_leaves(tuple(uniq), wake, tree=tree, index=tuple(index))
     return _solve(case, wake)
+
+
+def _unstaged(*trees) -> bool:
+    """True when the tracers among the leaves of ``trees`` are only transformations run
+    eagerly over concrete values (``jax.grad``, ``jax.jvp``, ``jax.vmap`` called without
+    ``jax.jit``): every tracer's primal (or batched value), followed down, is concrete. A
+    staging trace (``jax.jit``) or a tracer of another kind answers False."""
+    for x in jax.tree_util.tree_leaves(trees):
+        while _is_traced(x):
+            kind = type(x).__name__
+            if kind in ("JVPTracer", "LinearizeTracer"):
+                x = x.primal
+            elif kind == "BatchTracer":
+                x = x.val
+            else:
+                return False
+    return True
+
+
+def _leaf_key(x):
+    """What makes two leaves one argument of the compiled solve of an unstaged
+    transformation (eq. 7.8a): the same tracer, or equal concrete scalars of one type (bit
+    for bit), as the solve's structural tests compare them (``same_rigid_motion``: ``is``
+    for tracers, equality for values; theory 7.5a). Arrays keep their own argument."""
+    if _is_traced(x):
+        return ("tracer", id(x))
+    if isinstance(x, bool | int | float) or (isinstance(x, np.ndarray | np.generic)
+                                            and np.ndim(x) == 0):
+        a = np.asarray(x)
+        return ("value", type(x).__name__, a.dtype.str, a.tobytes())
+    return None
+
+
+def _solve_leaves(uniq, wake, tree, index):
+    return _solve(jax.tree_util.tree_unflatten(tree, [uniq[i] for i in index]), wake)
+
+
+_compiled_leaves = jax.jit(_solve_leaves, static_argnames=("tree", "index"))
 
 
 def _solve(case, wake=None) -> Solution:

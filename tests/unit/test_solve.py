@@ -1,3 +1,5 @@
+import contextlib
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -111,33 +113,40 @@ def test_solve_case_validates_at_its_concrete_entry():
     assert float(cl) == float(f.solve_case(case).mean["CL"])
 
 
+@contextlib.contextmanager
+def _compilations():
+    """The XLA compilations made inside the block (a list, one entry each)."""
+    import jax.monitoring
+
+    seen = []
+
+    def count(name, dur, **kw):
+        if name == "/jax/core/compile/backend_compile_duration":
+            seen.append(dur)
+
+    jax.monitoring.register_event_duration_secs_listener(count)
+    try:
+        yield seen
+    finally:
+        jax.monitoring.unregister_event_duration_listener(count)
+
+
 def test_a_concrete_solve_case_runs_one_compiled_program():
     """Theory 7.8: a direct call compiles the case structure's program once (op by op, JAX
     compiled each of the solve's ~500 operations on its own: 31 s on a small rotor's first
     call), a second call of the same structure compiles nothing, and the answer is
     ``jax.jit(solve_case)``'s bit for bit; a traced call stays the traced body."""
-    import jax.monitoring
-
     import fduvlm as f
     from fduvlm.cases import rotor_case
 
     case = rotor_case(radius=1.0, chord=0.1, blades=2, pitch=0.15, omega=20.0,
                       advance_ratio=0.2, flow="edgewise", nc=1, ns=3, harmonics=1, rows=9,
                       inflow="freestream")
-    compiles = []
-
-    def count(name, dur, **kw):
-        if name == "/jax/core/compile/backend_compile_duration":
-            compiles.append(dur)
-
-    jax.monitoring.register_event_duration_secs_listener(count)
-    try:
+    with _compilations() as compiles:
         first = f.solve_case(case)
         n_first = len(compiles)
         again = f.solve_case(case.replace(surfaces=case.surfaces))  # same structure
         n_again = len(compiles) - n_first
-    finally:
-        jax.monitoring.unregister_event_duration_listener(count)
     jitted = jax.jit(f.solve_case)(case)
     assert 1 <= n_first <= 3, n_first  # the solve (and at most a validation program or two)
     assert n_again == 0, n_again
@@ -166,8 +175,6 @@ def test_an_unjitted_gradient_of_solve_case_runs_compiled_programs(monkeypatch):
     one bound AIC, eq. 7.5a)."""
     from dataclasses import replace
 
-    import jax.monitoring
-
     import fduvlm as f
     from fduvlm import parameters as P
     from fduvlm.cases import plunging_wing_case
@@ -187,20 +194,11 @@ def test_an_unjitted_gradient_of_solve_case_runs_compiled_programs(monkeypatch):
     def cl(x):
         return f.solve_case(P.apply(biplane, [every], [x])).mean["CL"]
 
-    compiles = []
-
-    def count(name, dur, **kw):
-        if name == "/jax/core/compile/backend_compile_duration":
-            compiles.append(dur)
-
-    jax.monitoring.register_event_duration_secs_listener(count)
-    try:
+    with _compilations() as compiles:
         g = jax.grad(cl)(0.2)
         n_grad = len(compiles)
         again = jax.grad(cl)(0.3)
         n_again = len(compiles) - n_grad
-    finally:
-        jax.monitoring.unregister_event_duration_listener(count)
     assert seen == [True]  # one trace, the shared amplitude one tracer: one bound AIC
     assert n_grad <= 20 and n_again == 0, (n_grad, n_again)
     g_jit = jax.jit(jax.grad(cl))
